@@ -123,6 +123,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"default {default}")
     c.add_argument("--json", action="store_true", help="print the replay report JSON")
     c.set_defaults(run=cmd_replay)
+    # Commands of their own modules (each has ``register(sub)``): discovery and certificates,
+    # campaigns and identification, the Folaga watchdog.
+    from . import cli_campaign, cli_discover, cli_watchdog
+    for module in (cli_discover, cli_campaign, cli_watchdog):
+        module.register(sub)
     return p
 
 
@@ -671,7 +676,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         run: Optional[Callable] = getattr(args, "run", None)
         if run is None:
             raise UsageError("a command is needed: check, compile, query, net, validate, "
-                             "simulate, run or replay (see 'gozone --help')")
+                             "simulate, run, replay, discover, certify, campaign, identify "
+                             "or watchdog (see 'gozone --help')")
         code = run(args, out)
     except UsageError as exc:
         code = _error(out, wants_json, str(exc), EXIT_USAGE)
