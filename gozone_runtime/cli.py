@@ -125,8 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(run=cmd_replay)
     # Commands of their own modules (each has ``register(sub)``): discovery and certificates,
     # campaigns and identification, the Folaga watchdog.
-    from . import cli_campaign, cli_discover, cli_watchdog
-    for module in (cli_discover, cli_campaign, cli_watchdog):
+    from . import cli_campaign, cli_certify, cli_discover, cli_watchdog
+    for module in (cli_discover, cli_certify, cli_campaign, cli_watchdog):
         module.register(sub)
     return p
 

@@ -14,11 +14,11 @@ Stages, one module each: :mod:`~reasoning.yamlnodes` (safe YAML with lines),
 
 from .errors import GozoneError, MissionError, NoRoute, QueryError
 from .loader import load_mission, parse_mission
-from .mission import Crosses, Cycle, Elapsed, ElapsedAs, Mission, Step, Zone
+from .mission import Crosses, Cycle, CycleStability, Elapsed, ElapsedAs, Mission, Safety, Step, Zone
 from .plan import Plan, PlanStep
 from .planner import Reasoner
 from .query import parse_query
 
 __all__ = ["load_mission", "parse_mission", "Reasoner", "Plan", "PlanStep", "Mission", "Zone",
            "Cycle", "Step", "Elapsed", "ElapsedAs", "Crosses", "MissionError", "QueryError",
-           "NoRoute", "GozoneError", "parse_query"]
+           "NoRoute", "GozoneError", "parse_query", "Safety", "CycleStability"]

@@ -30,7 +30,8 @@ import re
 from typing import Optional
 
 from .errors import MissionError
-from .mission import Crosses, Cycle, Detection, Elapsed, ElapsedAs, Mission, Step, Until, Zone
+from .mission import (Crosses, Cycle, CycleStability, Detection, Elapsed, ElapsedAs, Mission,
+                      Safety, Step, Until, Zone)
 from .yamlnodes import Node, YamlError, compose
 
 __all__ = ["load_mission", "parse_mission", "IDENT", "QUERY_KEYWORDS"]
@@ -40,7 +41,7 @@ QUERY_KEYWORDS = frozenset(
     "from reach visit all loop time times survey then avoiding cycle".split())
 
 _TOP_KEYS = ("gozone", "name", "speed", "start", "origin", "detection", "timeout_factor",
-             "bathymetry", "zones", "cycles", "transitions")
+             "bathymetry", "safety", "zones", "cycles", "transitions", "stability")
 _STEP_KEYS = ("from", "to", "heading", "until", "cost", "timeout")
 _UNTIL_KINDS = ("elapsed", "elapsed_as", "crosses")
 _UNTIL_KEYS = _UNTIL_KINDS + ("going", "default")
@@ -196,11 +197,57 @@ class _MissionReader:
                 self.fail(top["start"][1], f"start: unknown zone '{start}'{_hint(start, zones)}")
         else:
             start = next(iter(cycles.values())).legs[0].source
+        safety = self.read_safety(top["safety"][1]) if "safety" in top else Safety()
+        stability = {}
+        if "stability" in top and not top["stability"][1].is_null():
+            stability = self.read_stability(top["stability"][1], cycles)
         self.note_unused(zones, legs, transitions, start)
         return Mission(name=name, zones=zones, cycles=cycles, transitions=tuple(transitions),
                        start=start, speed=speed, origin=origin, detection=detection,
                        timeout_factor=timeout_factor, bathymetry=bathymetry, path=self.path,
-                       warnings=tuple(self.warnings))
+                       warnings=tuple(self.warnings), safety=safety, stability=stability)
+
+    def read_safety(self, node: Node) -> Safety:
+        fields = self.mapping(node, "safety", ("sensor_timeout", "min_depth", "max_duration"))
+        d = Safety()
+        sensor_timeout, min_depth, max_duration = d.sensor_timeout, d.min_depth, d.max_duration
+        if "sensor_timeout" in fields:
+            sensor_timeout = self.number(fields["sensor_timeout"][1], "safety: sensor_timeout",
+                                         above=0.0)
+        if "min_depth" in fields:
+            min_depth = self.number(fields["min_depth"][1], "safety: min_depth", at_least=0.0)
+        if "max_duration" in fields and not fields["max_duration"][1].is_null():
+            max_duration = self.number(fields["max_duration"][1], "safety: max_duration",
+                                       above=0.0)
+        return Safety(sensor_timeout, min_depth, max_duration)
+
+    def read_stability(self, node: Node, cycles) -> dict:
+        if node.kind != "map":
+            self.fail(node, f"stability: expected a mapping of cycle -> {{lap_factor, "
+                            f"capture_radius, certified}}, got {node.describe()}")
+        out = {}
+        for key, value in node.value:
+            cid = self.ident(key, "stability")
+            if cid not in cycles:
+                self.fail(key, f"stability: unknown cycle '{cid}'{_hint(cid, cycles)}")
+            fields = self.mapping(value, f"stability: {cid}",
+                                  ("lap_factor", "capture_radius", "certified"))
+            lap = radius = None
+            certified = False
+            if "lap_factor" in fields and not fields["lap_factor"][1].is_null():
+                lap = self.number(fields["lap_factor"][1], f"stability: {cid}: lap_factor",
+                                  at_least=0.0)
+            if "capture_radius" in fields and not fields["capture_radius"][1].is_null():
+                radius = self.number(fields["capture_radius"][1],
+                                     f"stability: {cid}: capture_radius", at_least=0.0)
+            if "certified" in fields:
+                v = fields["certified"][1]
+                if v.kind != "scalar" or v.value not in ("true", "false"):
+                    self.fail(v, f"stability: {cid}: certified must be true or false, got "
+                                 f"{v.describe()}")
+                certified = v.value == "true"
+            out[cid] = CycleStability(lap, radius, certified)
+        return out
 
     def read_origin(self, node: Node) -> tuple[float, float]:
         fields = self.mapping(node, "origin", ("lat", "lon"), required=("lat", "lon"))

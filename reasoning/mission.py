@@ -164,6 +164,40 @@ class Detection:
 
 
 @dataclass(frozen=True)
+class Safety:
+    """The mission's ``safety:`` block (DESIGN section 2): what ends a mission in ``abort``.
+
+    ``sensor_timeout`` seconds without a fresh echosounder (or compass) reading, water
+    shallower than ``min_depth`` metres under the vehicle, or more than ``max_duration``
+    seconds of mission time (``None``: no endurance budget).
+    """
+
+    sensor_timeout: float = 5.0
+    min_depth: float = 0.5
+    max_duration: Optional[float] = None
+
+    def to_dict(self) -> dict:
+        return {"sensor_timeout": self.sensor_timeout, "min_depth": self.min_depth,
+                "max_duration": self.max_duration}
+
+
+@dataclass(frozen=True)
+class CycleStability:
+    """What discovery or certification found of a cycle (the ``stability:`` map, DESIGN 10).
+
+    Informative only: nothing that proves reads it.
+    """
+
+    lap_factor: Optional[float] = None
+    capture_radius: Optional[float] = None
+    certified: bool = False
+
+    def to_dict(self) -> dict:
+        return {"lap_factor": self.lap_factor, "capture_radius": self.capture_radius,
+                "certified": self.certified}
+
+
+@dataclass(frozen=True)
 class Mission:
     """A whole mission file, validated."""
 
@@ -177,6 +211,8 @@ class Mission:
     detection: Detection = field(default_factory=Detection)
     timeout_factor: float = 3.0
     bathymetry: Optional[str] = None  # path, already resolved against the mission file's folder
+    safety: Safety = field(default_factory=Safety)
+    stability: dict = field(default_factory=dict)  # cycle id -> CycleStability
     path: str = "<mission>"
     warnings: tuple[str, ...] = ()
 
