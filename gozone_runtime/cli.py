@@ -78,6 +78,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--max-states", metavar="N", type=_positive_int,
                    help="stop after N states (status incomplete, exit 3); default 10^7 for "
                         "--pnml")
+    c.add_argument("--max-memory", metavar="SIZE", type=_memory_size,
+                   help="memory budget of the search, e.g. 2G or 500M (status incomplete, "
+                        "exit 3, when reached); default a quarter of the machine's memory")
     c.add_argument("--json", action="store_true", help="print the report JSON")
     c.set_defaults(run=cmd_validate)
 
@@ -176,6 +179,14 @@ def _sim_options(c) -> None:
                    help="start this many metres east, north of the start zone")
     c.add_argument("--model", choices=["kinematic", "folaga"], default="kinematic",
                    help="vehicle model (default kinematic)")
+
+
+def _memory_size(text: str) -> int:
+    from petri.explore import parse_memory
+    try:
+        return parse_memory(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _positive_int(text: str) -> int:
@@ -319,8 +330,9 @@ def cmd_validate(args, out) -> int:
     if args.pnml:
         if args.mission or args.query:
             raise UsageError("give either MISSION QUERY or --pnml F, not both")
-        from petri.explore import DEFAULT_MAX_STATES
-        report = validate_net(read_pnml(args.pnml), args.max_states or DEFAULT_MAX_STATES)
+        from petri.explore import DEFAULT_MAX_STATES, default_max_memory
+        report = validate_net(read_pnml(args.pnml), args.max_states or DEFAULT_MAX_STATES,
+                              max_memory=args.max_memory or default_max_memory())
     else:
         if not (args.mission and args.query):
             raise UsageError("validate needs MISSION and QUERY, or --pnml F")

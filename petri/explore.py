@@ -47,6 +47,7 @@ Examples
 
 from __future__ import annotations
 
+import os
 from array import array
 from dataclasses import dataclass, field
 from typing import Mapping, Optional
@@ -55,9 +56,73 @@ import numpy as np
 
 from .ptnet import PtNet
 
-__all__ = ["explore", "Reachability", "ReachabilityGraph", "DEFAULT_MAX_STATES"]
+__all__ = ["explore", "Reachability", "ReachabilityGraph", "DEFAULT_MAX_STATES",
+           "default_max_memory", "state_bytes", "memory_text", "parse_memory"]
 
 DEFAULT_MAX_STATES = 10_000_000
+
+
+def default_max_memory() -> int:
+    """The default memory budget of an exploration: a quarter of the machine's memory.
+
+    >>> default_max_memory() > 0
+    True
+    """
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):  # pragma: no cover - not POSIX
+        total = 8 << 30
+    return max(64 << 20, total // 4)
+
+
+def parse_memory(text: str) -> int:
+    """Read a memory size: bytes, or a number with K, M, G or T (powers of 1024; ``B``,
+    ``iB`` suffixes allowed).
+
+    >>> parse_memory("2G"), parse_memory("512MiB"), parse_memory("1000")
+    (2147483648, 536870912, 1000)
+
+    Raises
+    ------
+    ValueError
+        If the text is not such a size or is below 1 byte.
+    """
+    s = text.strip().upper().removesuffix("B").removesuffix("I")
+    shift = {"K": 10, "M": 20, "G": 30, "T": 40}.get(s[-1:], 0)
+    number = s[:-1] if shift else s
+    try:
+        value = float(number)
+    except ValueError:
+        raise ValueError(f"expected a size such as 2G or 512M, got {text!r}") from None
+    if not (value == value and value >= 1 and value * (1 << shift) < 1 << 62):
+        raise ValueError(f"expected a size of at least 1 byte, got {text!r}")
+    return int(value * (1 << shift))
+
+
+def memory_text(n: int) -> str:
+    """A byte count for people.
+
+    >>> memory_text(3 << 30), memory_text(1536), memory_text(200)
+    ('3.0 GiB', '1.5 KiB', '200 B')
+    """
+    for unit, shift in (("GiB", 30), ("MiB", 20), ("KiB", 10)):
+        if n >= 1 << shift:
+            return f"{n / (1 << shift):.1f} {unit}"
+    return f"{n} B"
+
+
+def state_bytes(n_places: int, itemsize: int = 1, graph: bool = False) -> int:
+    """Bytes one stored marking may cost at the peak, for the memory budget.
+
+    The marking row, its hash, parent and firing (each array doubles when it grows, so up to
+    twice that), four hash-table slots of 16 bytes (load under 1/2, rebuilt at twice the
+    size), and the graph's edges when kept.
+
+    >>> state_bytes(10)
+    124
+    """
+    row = max(1, n_places) * itemsize + 8 + 8 + 4
+    return 2 * row + 64 + (64 if graph else 0)
 
 # Below this estimated amount of work (queue length x (transitions + 20 x successors)) a batch
 # is expanded in plain Python: a numpy batch costs some 50 us whatever its size.
@@ -123,7 +188,8 @@ class ReachabilityGraph:
 class Reachability:
     """What :func:`explore` found.
 
-    When ``complete`` is False the exploration stopped at ``max_states`` markings: every
+    When ``complete`` is False the exploration stopped at ``max_states`` markings (or at the
+    memory budget, ``stopped_by`` says which): every
     stored marking was expanded, but firings that lead out of the stored ones are not counted,
     so ``edges``, ``bound`` and ``reachable_places`` are lower bounds and ``dead_transitions``
     an upper bound. ``deadlocks`` is exact for the stored markings.
@@ -156,6 +222,10 @@ class Reachability:
         False when ``max_states`` stopped the exploration.
     max_states : int or None
         The limit the exploration ran with.
+    stopped_by : str or None
+        ``"states"`` or ``"memory"`` when incomplete (which limit was reached), else None.
+    max_memory : int or None
+        The memory budget the exploration ran with, bytes.
     graph : ReachabilityGraph or None
         The graph itself, when asked for.
     """
@@ -172,6 +242,8 @@ class Reachability:
     dead_transitions: list
     complete: bool
     max_states: Optional[int]
+    stopped_by: Optional[str] = None
+    max_memory: Optional[int] = None
     graph: Optional[ReachabilityGraph] = field(default=None, compare=False)
     # Breadth-first tree (parent state, transition fired) and each place's first marking, to
     # rebuild shortest traces on demand.
@@ -217,11 +289,19 @@ class Reachability:
             "max_marking_tokens": self.max_marking_tokens,
             "dead_transitions": list(self.dead_transitions),
             "complete": self.complete, "max_states": self.max_states,
+            "max_memory": self.max_memory, "stopped_by": self.stopped_by,
         }
+
+    def limit_text(self) -> str:
+        """What stopped an incomplete exploration, in words."""
+        if self.stopped_by == "memory":
+            return (f"stopped at {self.states} states by the memory budget of "
+                    f"{memory_text(self.max_memory)}")
+        return f"stopped at {self.max_states} states"
 
     def __str__(self) -> str:
         lines = [f"{self.states} states, {self.edges} edges"
-                 + ("" if self.complete else f" (incomplete: stopped at {self.max_states})"),
+                 + ("" if self.complete else f" (incomplete: {self.limit_text()})"),
                  f"deadlocks: {self.deadlocks}"
                  + (f", first after {' '.join(self.deadlock_trace) or '(nothing)'}"
                     if self.deadlock_trace is not None else ""),
@@ -231,7 +311,8 @@ class Reachability:
 
 
 def explore(net: PtNet, max_states: Optional[int] = DEFAULT_MAX_STATES, *,
-            initial: Optional[Mapping[str, int]] = None, graph: bool = False) -> Reachability:
+            initial: Optional[Mapping[str, int]] = None, graph: bool = False,
+            max_memory: Optional[int] = None) -> Reachability:
     """Explore every marking reachable from the initial one, breadth first.
 
     Parameters
@@ -246,6 +327,10 @@ def explore(net: PtNet, max_states: Optional[int] = DEFAULT_MAX_STATES, *,
         hold 0).
     graph : bool
         Also keep the reachability graph (markings and firings) in the result.
+    max_memory : int or None
+        A memory budget in bytes: stop storing markings once they would cost more (see
+        :func:`state_bytes`; the cost per marking grows with the places and the token type).
+        None for no budget.
 
     Returns
     -------
@@ -254,7 +339,8 @@ def explore(net: PtNet, max_states: Optional[int] = DEFAULT_MAX_STATES, *,
     Raises
     ------
     ValueError
-        If ``max_states`` < 1 or ``initial`` names an unknown place or a negative count.
+        If ``max_states`` or ``max_memory`` < 1, or ``initial`` names an unknown place or a
+        negative count.
     OverflowError
         If a token count would pass 2**63.
 
@@ -273,6 +359,10 @@ def explore(net: PtNet, max_states: Optional[int] = DEFAULT_MAX_STATES, *,
     if max_states is not None and (isinstance(max_states, bool) or not isinstance(max_states, int)
                                    or max_states < 1):
         raise ValueError(f"max_states must be an integer >= 1 or None, not {max_states!r}")
+    if max_memory is not None and (isinstance(max_memory, bool) or
+                                   not isinstance(max_memory, int) or max_memory < 1):
+        raise ValueError(f"max_memory must be a number of bytes >= 1 or None, not "
+                         f"{max_memory!r}")
     marking = net.initial_marking()
     if initial is not None:
         for p, tokens in initial.items():
@@ -285,7 +375,8 @@ def explore(net: PtNet, max_states: Optional[int] = DEFAULT_MAX_STATES, *,
     compiled = _CompiledNet(net)
     for seed in range(1, 5):
         try:
-            return _Exploration(compiled, list(marking.values()), max_states, graph, seed).run()
+            return _Exploration(compiled, list(marking.values()), max_states, graph, seed,
+                                max_memory).run()
         except _HashCollision:
             continue  # a 64-bit collision: try with other hash coefficients
     raise RuntimeError("four independent 64-bit hash collisions: this should not happen")
@@ -448,9 +539,12 @@ class _Exploration:
     ``markings[expanded:count]``."""
 
     def __init__(self, net: _CompiledNet, initial: list, max_states: Optional[int],
-                 keep_graph: bool, seed: int):
+                 keep_graph: bool, seed: int, max_memory: Optional[int] = None):
         self.net = net
         self.max_states = max_states
+        self.max_memory = max_memory
+        self.limit = max_states  # the state limit in force: max_states or the memory budget's
+        self.stopped_by: Optional[str] = None
         self.keep_graph = keep_graph
         coefs = _hash_coefficients(net.n_places, seed)
         self.hash_delta_py = [sum(v * coefs[i] for i, v in d) & _MASK64 for d in net.py_delta]
@@ -496,6 +590,12 @@ class _Exploration:
             self.net.delta.astype(np.uint64)
         self.arc_weights = np.array(self.net.arc_weights, dtype=dtype)
         self.dtype = dtype
+        self.limit = self.max_states
+        if self.max_memory is not None:
+            per_state = state_bytes(self.net.n_places, np.dtype(dtype).itemsize, self.keep_graph)
+            cap = max(1, self.max_memory // per_state)
+            if self.limit is None or cap < self.limit:
+                self.limit = cap
 
     def _ensure_headroom(self) -> None:
         """Widen the token type before a firing could overflow it."""
@@ -596,9 +696,9 @@ class _Exploration:
         slots, new = self.table.probe(_key(hashes))
         if len(new):
             # New markings are numbered in the order of their first firing: breadth-first.
-            room = len(new) if self.max_states is None else self.max_states - self.count
+            room = len(new) if self.limit is None else max(0, self.limit - self.count)
             if room < len(new):
-                self.complete = False
+                self._stop()
             kept = new[:room]
             if len(kept):
                 self.table.values[slots[kept]] = np.arange(self.count, self.count + len(kept))
@@ -625,7 +725,7 @@ class _Exploration:
         net = self.net
         inputs, deltas, hash_delta = net.py_inputs, net.py_delta, self.hash_delta_py
         n_t, n_p = net.n_transitions, net.n_places
-        limit = self.max_states
+        limit = self.limit
         # Only the highest count matters here (to widen the token type in time); the bounds
         # proper are folded in from the stored rows at the end.
         top = int(self.place_bounds.max(initial=0))
@@ -684,7 +784,7 @@ class _Exploration:
                         table.used += 1
                         if limit is not None and self.count >= limit:
                             values[slot] = _DISCARDED
-                            self.complete = False
+                            self._stop()
                             continue
                         value = self.count
                         values[slot] = value
@@ -716,6 +816,13 @@ class _Exploration:
                                      np.array(fired, dtype=np.int32),
                                      np.array(targets, dtype=np.int64)))
 
+    def _stop(self) -> None:
+        """A marking was left out: the exploration is incomplete; say which limit did it."""
+        if self.complete:
+            self.complete = False
+            self.stopped_by = ("states" if self.max_states is not None and
+                               self.limit >= self.max_states else "memory")
+
     def _result(self) -> Reachability:
         net = self.net
         n = self.count
@@ -740,7 +847,8 @@ class _Exploration:
             deadlock_marking=marking, safe=bound <= 1, bound=bound,
             max_marking_tokens=self.max_marking_tokens, place_bounds=bounds,
             dead_transitions=[t for t, e in zip(net.transition_ids, self.ever_enabled) if not e],
-            complete=self.complete, max_states=self.max_states, graph=graph,
+            complete=self.complete, max_states=self.max_states, stopped_by=self.stopped_by,
+            max_memory=self.max_memory, graph=graph,
             _parents=parents, _via=via,
             _first_marked={p: int(s) for p, s in zip(net.place_ids, self.first_marked)
                            if s >= 0},

@@ -80,6 +80,12 @@ PTNET_TYPE = "http://www.pnml.org/version-2009/grammar/ptnet"
 TOOL = "gozone"
 TOOL_VERSION = "1"
 
+# Last segments of the net type URIs that name plain P/T nets (PNML 2009, and the ``.pntd``
+# file name older tools write).
+_PT_TYPE_NAMES = frozenset({"ptnet", "ptnet.pntd"})
+# Arc types that keep the P/T meaning; any other (inhibitor, reset, read, test) is refused.
+_PT_ARC_TYPES = frozenset({"normal", "ordinary", "pt", "ptarc"})
+
 _NODE_TAGS = frozenset({"place", "transition", "arc", "referencePlace", "referenceTransition"})
 
 
@@ -244,9 +250,17 @@ class _Reader:
     def _open_net(self, attrs: dict, line: int) -> None:
         self.found_net = True
         net_type = attrs.get("type")
-        # Older and tool-written files vary the URI; what matters is that it is a P/T net.
-        if net_type is not None and not net_type.rstrip("/#").lower().endswith("ptnet"):
-            raise self.error(f"net type {net_type!r} is not a P/T net ({PTNET_TYPE})", line)
+        if net_type is None:
+            raise self.error(f"<net> without a type: only P/T nets ({PTNET_TYPE}) are read",
+                             line)
+        # Tools vary the URI's prefix and case; its last segment must name the P/T net type
+        # itself: "inhibitorptnet", "resetptnet", "symmetricnet"... are other net types whose
+        # arcs do not mean what a P/T arc means.
+        last = net_type.rstrip("/#").rpartition("/")[2].rpartition("#")[2].lower()
+        if last not in _PT_TYPE_NAMES:
+            raise self.error(f"net type {net_type!r} is not a P/T net ({PTNET_TYPE}); "
+                             "other net types (inhibitor, reset, coloured...) are refused",
+                             line)
         net_id = attrs.get("id") or "net"
         self.net = PtNet(net_id)
 
@@ -263,6 +277,7 @@ class _Reader:
             source, target = element.get("source"), element.get("target")
             if not source or not target:
                 raise self.error(f"arc {node_id} needs a source and a target", line)
+            self._check_arc_type(element, node_id, line)
             weight = self._number(element, "inscription", default=1, minimum=1,
                                   what=f"inscription of arc {node_id}", line=line)
             self.arcs.append((node_id, source, target, weight, line))
@@ -281,6 +296,20 @@ class _Reader:
                 self.net.add_place(node_id, tokens, name, annotations)
             else:
                 self.net.add_transition(node_id, name, annotations)
+
+    def _check_arc_type(self, element: ET.Element, arc_id: str, line: int) -> None:
+        """Refuse typed arcs: an inhibitor, reset or read arc read as a P/T arc would give a
+        wrong verdict (a test becomes a consumption)."""
+        kinds = []
+        if element.get("type") is not None:
+            kinds.append(element.get("type"))
+        for child in element:
+            if child.tag in ("type", "arctype", "arcType", "kind"):
+                kinds.append(child.get("value") or _label_text(child) or "")
+        for kind in kinds:
+            if kind.strip().lower() not in _PT_ARC_TYPES:
+                raise self.error(f"arc {arc_id} has type {kind.strip()!r}: only P/T arcs are "
+                                 "read (inhibitor, reset and read arcs are refused)", line)
 
     def _number(self, element: ET.Element, label: str, default: int, minimum: int, what: str,
                 line: int) -> int:

@@ -86,17 +86,20 @@ class Report:
                 "deadlock_trace": self.deadlock_trace, "deadlock_marking": self.deadlock_marking,
                 "safe": self.safe, "bound": self.bound, "goal_reachable": self.goal_reachable,
                 "forbidden_reachable": list(self.forbidden_reachable),
-                "dead_transitions": list(self.dead_transitions), "duration": self.duration,
+                "dead_transitions": (None if self.dead_transitions is None
+                                     else list(self.dead_transitions)),
+                "duration": self.duration,
                 "defects": [d.to_dict() for d in self.defects], "complete": self.complete,
-                "max_states": self.max_states}
+                "max_states": self.max_states, "limit": getattr(self, "limit", None)}
 
     def text(self) -> str:
         """The short report a person reads at a glance."""
         verdict = {"ok": "SOUND", "defects": f"{len(self.defects)} DEFECT(S)",
-                   "incomplete": f"INCOMPLETE (stopped at {self.max_states} states)"}[self.status]
+                   "incomplete": f"INCOMPLETE ({getattr(self, 'limit', None) or f'stopped at {self.max_states} states'}"
+                                 "; what follows is only what was seen)"}[self.status]
         lines = [f"{self.net}: {verdict}",
                  f"  states {self.states}, edges {self.edges}, deadlocks {self.deadlocks}, "
-                 f"safe {'yes' if self.safe else 'no'}, bound {self.bound}"]
+                 f"safe {_yes_no(self.safe)}, bound {self.bound}"]
         if self.kind == "mission":
             lines.append(f"  done reachable: {'yes' if self.goal_reachable else 'NO'}; "
                          f"avoided zones reachable: "
@@ -118,27 +121,42 @@ class Report:
         return "\n".join(lines)
 
 
-def validate_net(net, max_states: Optional[int] = None) -> Report:
+def validate_net(net, max_states: Optional[int] = None, **limits) -> Report:
     """Validate a :class:`MissionNet`, or a :class:`PtNet` (a mission net when it carries
-    Go-Zone annotations, e.g. read back from our own PNML)."""
+    Go-Zone annotations, e.g. read back from our own PNML). ``limits`` (``max_memory``) go
+    to the exploration."""
     if isinstance(net, MissionNet):
-        return validate_mission(net, max_states)
+        return validate_mission(net, max_states, **limits)
     if net.annotations.get("gozone_net"):
-        return validate_mission(MissionNet.from_ptnet(net), max_states)
-    return validate_ptnet(net, max_states)
+        return validate_mission(MissionNet.from_ptnet(net), max_states, **limits)
+    return validate_ptnet(net, max_states, **limits)
 
 
-def validate_ptnet(net: PtNet, max_states: Optional[int] = None) -> Report:
-    """Reachability analysis of a plain P/T net; a deadlock is its only defect."""
-    r = explore(net, max_states)
+def validate_ptnet(net: PtNet, max_states: Optional[int] = None, *,
+                   max_memory: Optional[int] = None) -> Report:
+    """Reachability analysis of a plain P/T net; a deadlock is its only defect.
+
+    A truncated exploration (``max_states`` or ``max_memory`` reached) claims only what it
+    saw: the dead markings it stored are real deadlocks, but ``safe`` and
+    ``dead_transitions`` are unknown (None), and no deadlock does not mean none exists.
+    """
+    r = explore(net, max_states, max_memory=max_memory)
     defects = []
     if r.deadlocks:
         defects.append(Defect("deadlock", f"{r.deadlocks} dead marking(s); the first: "
                                           f"{_marking_text(r.deadlock_marking)}",
                               r.deadlock_trace))
-    return Report("pt", r.states, r.edges, r.deadlocks, r.deadlock_trace, r.deadlock_marking,
-                  r.safe, r.bound, list(r.dead_transitions), r.complete, defects=defects,
-                  max_states=max_states, net=net.id)
+    complete = r.complete
+    report = Report("pt", r.states, r.edges, r.deadlocks, r.deadlock_trace, r.deadlock_marking,
+                    r.safe if complete else None, r.bound,
+                    list(r.dead_transitions) if complete else None, complete,
+                    defects=defects, max_states=max_states, net=net.id)
+    report.limit = None if complete else r.limit_text()
+    return report
+
+
+def _yes_no(flag: Optional[bool]) -> str:
+    return "unknown" if flag is None else "yes" if flag else "no"
 
 
 def _marking_text(marking: Optional[dict]) -> str:
