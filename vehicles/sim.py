@@ -22,8 +22,18 @@ depth           water depth under the vehicle (the seabed's ``depth(east, north)
 ==============  =========================================================================
 
 The seabed is any object with a ``depth(east, north) -> float`` method (duck typing: the
-bathymetry grid of :mod:`vehicles.bathymetry`, or a plane in the tests). A depth that is None,
-not finite or negative (off the grid, on land) reads as "no bottom found" (None).
+bathymetry grid of :mod:`vehicles.bathymetry`, or a plane in the tests). A depth that is None or
+NaN (off the grid, not surveyed) reads as "no bottom found" (None), and so does a negative one.
+A depth <= 0 is land: a vehicle whose true position is on land at a ping is *grounded*
+(:attr:`SimVehicle.grounded`, :attr:`SimVehicle.grounded_at`): it stops there and moves no
+more (checked at every ping, so within one ping period of travel; every step when the sounder
+never pings). Off the grid is unknown water, never grounding.
+
+Faults (:mod:`vehicles.faults`, ``faults=`` of :class:`SimVehicle`) are scheduled on the true
+simulated time: ``echosounder`` (pings give None), ``freeze`` (pings repeat the last reading
+before the fault), ``compass`` (``observe().heading`` is None) and ``clock`` (``observe().t``
+jumps by S s and stays jumped; the simulation itself, :attr:`SimVehicle.t`, runs on). A faulted
+ping still draws its random numbers, so that the run after a fault ends is the fault-free one.
 
 The echosounder (:class:`Echosounder`) pings at ``sounder_rate`` Hz, at ``t = k / rate``
 (quantised to the step grid; at most one ping a step, so the effective rate is
@@ -60,10 +70,11 @@ from __future__ import annotations
 import math
 from array import array
 from dataclasses import dataclass
-from typing import Any, Optional, Protocol, Tuple, Union
+from typing import Any, Optional, Protocol, Sequence, Tuple, Union
 
 import numpy as np
 
+from vehicles.faults import Fault, parse_fault
 from vehicles.protocol import Command, Observation
 
 __all__ = [
@@ -207,7 +218,7 @@ class Echosounder:
     """
 
     __slots__ = ("seabed", "rate", "period", "sigma", "dropout", "spike", "spike_size",
-                 "pings", "dropouts", "spikes", "no_bottom",
+                 "pings", "dropouts", "spikes", "no_bottom", "seabed_depth",
                  "_rng", "_block", "_drop", "_spk", "_noise", "_mag", "_i")
 
     def __init__(self, seabed: Seabed, *, rate: float = 5.0, sigma: float = 0.0,
@@ -234,6 +245,7 @@ class Echosounder:
         self.dropouts = 0    # of which returned None by a dropout
         self.spikes = 0      # of which were spikes
         self.no_bottom = 0   # of which found no seabed (None, NaN or negative depth)
+        self.seabed_depth = math.nan  # the true depth at the last ping (NaN: unknown)
         self._rng = make_rng(rng)
         self._block = block
         self._drop: list = []
@@ -260,8 +272,10 @@ class Echosounder:
         self.pings += 1
         depth = self.seabed.depth(east, north)
         if depth is None or not (depth >= 0.0) or depth == math.inf:   # None, NaN, < 0, inf
+            self.seabed_depth = math.nan if depth is None else depth
             self.no_bottom += 1
             return None
+        self.seabed_depth = depth
         if self._drop[i] < self.dropout:
             self.dropouts += 1
             return None
@@ -349,6 +363,21 @@ class SimVehicle:
         Source of every random number; the same seed gives the same run.
     record_every : int
         Append to :attr:`trajectory` every this many steps (and at t = 0); 0 records nothing.
+    faults : sequence of Fault or str
+        Faults to inject (:mod:`vehicles.faults`; text is parsed with
+        :func:`~vehicles.faults.parse_fault`).
+
+    Attributes
+    ----------
+    grounded : bool
+        The vehicle reached land (the seabed's depth <= 0 at its true position) and is stuck.
+    grounded_at : dict or None
+        ``t`` (true simulated time), ``east``, ``north``, ``depth`` where it grounded.
+
+    Raises
+    ------
+    ValueError
+        A bad option (``FaultError``, a ValueError, for a bad fault).
     """
 
     def __init__(self, seabed: Seabed, *, dt: float = 0.1, east: float = 0.0,
@@ -356,7 +385,7 @@ class SimVehicle:
                  current: Tuple[float, float] = (0.0, 0.0), sounder_rate: float = 5.0,
                  depth_sigma: float = 0.0, dropout: float = 0.0, spike: float = 0.0,
                  spike_size: float = 5.0, compass_sigma: float = 0.0, seed: Seed = 0,
-                 record_every: int = 1):
+                 record_every: int = 1, faults: Sequence[Union[Fault, str]] = ()):
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be > 0 s, not {dt!r}")
         for name, value in (("east", east), ("north", north), ("heading", heading)):
@@ -371,6 +400,23 @@ class SimVehicle:
         _check_nonneg("compass_sigma", compass_sigma)
         if not (isinstance(record_every, int) and record_every >= 0):
             raise ValueError(f"record_every must be an integer >= 0, not {record_every!r}")
+        if isinstance(faults, (str, Fault)):
+            faults = (faults,)
+        self.faults: Tuple[Fault, ...] = tuple(
+            parse_fault(f) if isinstance(f, str) else f for f in faults)
+        for f in self.faults:
+            if not isinstance(f, Fault):
+                raise TypeError(f"faults must be Fault or text, not {type(f).__name__}")
+        # (start, end) per kind; clock jumps in time order
+        self._sounder_faults = tuple((f.at - _EPS_T, f.end - _EPS_T, f.kind == "freeze")
+                                     for f in self.faults if f.kind in ("echosounder", "freeze"))
+        self._compass_faults = tuple((f.at - _EPS_T, f.end - _EPS_T)
+                                     for f in self.faults if f.kind == "compass")
+        self._clock_jumps = tuple(sorted((f.at - _EPS_T, f.jump)
+                                         for f in self.faults if f.kind == "clock"))
+        self._last_reading: Optional[float] = None   # the last true (unfaulted) reading
+        self.grounded = False
+        self.grounded_at: Optional[dict] = None
 
         rng = make_rng(seed)
         self.sounder = Echosounder(seabed, rate=sounder_rate, sigma=depth_sigma,
@@ -405,19 +451,26 @@ class SimVehicle:
         self.ping_t: Optional[float] = None   # when it was taken
         self._ping_k = 0                      # pings taken; ping k is due at k * period
         self._next_ping = math.inf
-        if self.sounder.rate > 0:
-            self._ping(0.0)
+        self._mute = self.sounder.rate == 0
+        self._ping(0.0)
         if record_every:
             self._record()
 
     # -- the protocol ---------------------------------------------------------------------
 
     def observe(self) -> Observation:
-        """What the vehicle knows now: time, the latest echosounder reading, the compass
-        heading (true heading plus ``compass_sigma`` noise), the manual flag and the true
-        position (for logs)."""
-        return Observation(t=self._t, depth=self._depth, heading=self._heading_reading(),
-                           manual=self.manual, east=self._x, north=self._y)
+        """What the vehicle knows now: time on its clock, the latest echosounder reading, the
+        compass heading (true heading plus ``compass_sigma`` noise; None under a compass
+        fault), the manual flag and the true position (for logs)."""
+        heading = self._heading_reading()
+        t = self._t
+        if self._compass_faults:
+            for a, b in self._compass_faults:
+                if a <= t < b:
+                    heading = None
+                    break
+        return Observation(t=self.clock if self._clock_jumps else t, depth=self._depth,
+                           heading=heading, manual=self.manual, east=self._x, north=self._y)
 
     def command(self, command: Command) -> None:
         """Steer for ``command`` until the next one.
@@ -478,8 +531,14 @@ class SimVehicle:
 
     @property
     def t(self) -> float:
-        """Simulated time, s."""
+        """Simulated time, s (the truth: a clock fault does not move it)."""
         return self._t
+
+    @property
+    def clock(self) -> float:
+        """The vehicle's clock, s: :attr:`t` plus the clock faults' jumps so far."""
+        t = self._t
+        return t + sum(s for at, s in self._clock_jumps if t >= at)
 
     @property
     def east(self) -> float:
@@ -527,8 +586,21 @@ class SimVehicle:
         return (self._psi + self.compass_sigma * self._compass_noise.next()) % 360.0
 
     def _ping(self, t: float) -> None:
-        self._depth = self.sounder.ping(self._x, self._y)
-        self.ping_t = t
+        if self._mute:  # a sounder that never answers: look for land at every step instead
+            d = self.sounder.seabed.depth(self._x, self._y)
+            self.sounder.seabed_depth = d = math.nan if d is None else d
+            if d <= 0.0:
+                self._ground(t)
+            self._next_ping = t + 0.5 * self._dt
+            return
+        reading = self.sounder.ping(self._x, self._y)
+        if self.sounder.seabed_depth <= 0.0:        # land (NaN, off the grid, is not)
+            self._ground(t)
+        if self._sounder_faults:
+            self._faulty_ping(t, reading)
+        else:
+            self._depth = reading
+            self.ping_t = t
         k = self._ping_k + 1
         period = self.sounder.period
         # At most one ping a step: skip the ones a too-long step has missed.
@@ -536,6 +608,42 @@ class SimVehicle:
             k += 1
         self._ping_k = k
         self._next_ping = k * period - _EPS_T
+
+    def _faulty_ping(self, t: float, reading: Optional[float]) -> None:
+        dead = frozen = False
+        for a, b, freeze in self._sounder_faults:
+            if a <= t < b:
+                if freeze:
+                    frozen = True
+                else:
+                    dead = True
+        if dead:                     # no reading at all: the depth is missing, no new sample
+            self._depth = None
+        elif frozen:                 # a new sample, with the last true value again
+            self._depth = self._last_reading
+            self.ping_t = t
+        else:
+            self._depth = reading
+            self.ping_t = t
+            if reading is not None:
+                self._last_reading = reading
+
+    def _ground(self, t: float) -> None:
+        """The vehicle is on land: it stays there (see :meth:`_pin`)."""
+        if not self.grounded:
+            self.grounded = True
+            self.grounded_at = {"t": t, "east": self._x, "north": self._y,
+                                "depth": self.sounder.seabed_depth}
+        self._pin()
+
+    def _pin(self) -> None:
+        """Hold a grounded vehicle where it grounded, at rest."""
+        at = self.grounded_at
+        self._x, self._y = at["east"], at["north"]
+        if hasattr(self, "_v"):
+            self._v = 0.0
+        if hasattr(self, "_r"):
+            self._r = 0.0
 
     def _record(self) -> None:
         rt, re, rn, rh, rd = self._rec
@@ -551,6 +659,8 @@ class SimVehicle:
         k = self._k + 1
         self._k = k
         t = self._t = k * self._dt
+        if self.grounded:
+            self._pin()
         if t >= self._next_ping:
             self._ping(t)
         if self._record_every:
@@ -577,7 +687,7 @@ class KinematicSim(SimVehicle):
     **options :
         Everything else of :class:`SimVehicle`: ``dt``, ``east``, ``north``, ``heading``,
         ``current``, ``depth_sigma``, ``dropout``, ``spike``, ``spike_size``,
-        ``compass_sigma``, ``seed``, ``record_every``.
+        ``compass_sigma``, ``seed``, ``record_every``, ``faults``.
 
     A step costs a few microseconds of pure-Python arithmetic (no numpy), plus the seabed
     lookup when the echosounder pings.
@@ -621,6 +731,9 @@ class KinematicSim(SimVehicle):
 
     def step(self) -> None:
         """Move on by one step ``dt``."""
+        if self.grounded:    # stuck on land: time goes on, the vehicle stays
+            self._tick()
+            return
         dt = self._dt
         psi = self._psi
         if self._steer:
