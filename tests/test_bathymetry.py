@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 from scipy.interpolate import RegularGridInterpolator
-from scipy.spatial import Delaunay, cKDTree
+from scipy.spatial import Delaunay
 
 from vehicles import bathymetry as bathymetry_module
 from vehicles.bathymetry import Bathymetry, BathymetryError, read_points
@@ -77,6 +77,15 @@ def test_read_points_zero_depth_is_the_shoreline(tmp_path):
     assert read_points(write(tmp_path, "0 0 0\n10 0 0\n0 10 1\n"))[:, 2].tolist() == [0, 0, 1]
 
 
+def test_read_points_land_is_data(tmp_path):
+    # real surveys hold land and drying ground: depth <= 0 is kept, never an error
+    pts = read_points(write(tmp_path, "0 0 -0.3\n10 0 1.5\n0 10 -2\n10 10 0\n"))
+    assert pts[:, 2].tolist() == [-0.3, 1.5, -2.0, 0.0]
+    bathy = Bathymetry.from_points(pts, resolution=1.0)
+    assert bathy.depth(0.0, 0.0) == pytest.approx(-0.3) and bathy.is_land(0.0, 0.0)
+    assert not bathy.is_land(10.0, 0.0) and bathy.is_land(10.0, 10.0)
+
+
 @pytest.mark.parametrize("bad_line, message", [
     ("1 2", "expected 3 fields"),
     ("1 2 3 4", "expected 3 fields"),
@@ -93,7 +102,6 @@ def test_read_points_zero_depth_is_the_shoreline(tmp_path):
     ("1 inf 3", "north is not a finite number"),
     ("1 2 -Infinity", "depth is not a finite number"),
     ("1 2 NaN", "depth is not a finite number"),
-    ("1 2 -0.3", "depth -0.3 is negative"),
 ])
 def test_read_points_errors_name_the_line(tmp_path, bad_line, message):
     path = write(tmp_path, f"# header\n0 0 1\n\n10 0 1\n{bad_line}\n0 10 1\n")
@@ -146,8 +154,7 @@ def test_read_points_unreadable(tmp_path):
 
 def test_error_without_a_file():
     assert str(BathymetryError("bad grid")) == "bad grid"
-    with pytest.raises(BathymetryError, match="negative depth"):
-        Bathymetry.from_points([[0, 0, 1], [1, 0, -1], [0, 1, 1]])
+    assert Bathymetry.from_points([[0, 0, 1], [1, 0, -1], [0, 1, 1]]).land.any()  # land
     with pytest.raises(BathymetryError, match="shape"):
         Bathymetry.from_points([[0, 0], [1, 0], [0, 1]])
     with pytest.raises(BathymetryError, match="array of numbers"):
@@ -195,7 +202,9 @@ def test_linear_gridding_reproduces_a_plane_inside_the_hull(scattered):
     assert np.abs(got - plane(q[ok, 0], q[ok, 1])).max() < 1e-9
 
 
-def test_nearest_fill_outside_the_hull(scattered):
+def test_unknown_outside_the_hull(scattered):
+    # (this test asserted a nearest-point fill before land and unknown ground were told
+    # apart: outside the survey's hull nothing is known, so the depth is NaN)
     rng = np.random.default_rng(9)
     depth = rng.uniform(0.5, 5.0, len(scattered))
     bathy = Bathymetry.from_points(np.column_stack([scattered, depth]), resolution=2.5,
@@ -207,8 +216,13 @@ def test_nearest_fill_outside_the_hull(scattered):
     nodes = np.column_stack([gx.ravel(), gy.ravel()])
     outside = Delaunay(scattered).find_simplex(nodes) < 0
     assert outside.sum() > 100
-    _, nearest = cKDTree(scattered).query(nodes[outside])
-    assert np.array_equal(bathy.depths.ravel()[outside], depth[nearest])
+    assert np.isnan(bathy.depths.ravel()[outside]).all()
+    assert np.isfinite(bathy.depths.ravel()[~outside]).all()
+    assert not bathy.known.ravel()[outside].any()
+    # positions: NaN outside the hull, a depth in cells whose four nodes are inside
+    far = nodes[outside][::7]
+    assert np.isnan(bathy.depth_many(far[:, 0], far[:, 1])).all()
+    assert all(math.isnan(bathy.depth(e, n)) for e, n in far[:50])
 
 
 def test_grid_attributes_and_default_resolution(scattered):
@@ -232,7 +246,7 @@ def test_load_equals_from_points(tmp_path, scattered):
     path = write(tmp_path, "".join(f"{e!r} {n!r} {d!r}\n" for e, n, d in pts.tolist()))
     loaded = Bathymetry.load(path, resolution=2.0)
     direct = Bathymetry.from_points(pts, resolution=2.0)
-    assert np.array_equal(loaded.depths, direct.depths) and loaded.source == path
+    assert np.array_equal(loaded.depths, direct.depths, equal_nan=True) and loaded.source == path
 
 
 def test_from_function():
@@ -244,10 +258,17 @@ def test_from_function():
                                            (0, 0, 10, 10), 1.0)
     assert scalar_only.depth(5.0, 3.0) == pytest.approx(2.0 + math.sin(0.5))
     assert Bathymetry.from_function(lambda e, n: 3.0, (0, 0, 4, 4), 1.0).depth(1, 1) == 3.0
-    with pytest.raises(BathymetryError, match="negative"):
-        Bathymetry.from_function(lambda e, n: e - 1.0, (0, 0, 4, 4), 1.0)
-    with pytest.raises(BathymetryError, match="NaN"):
-        Bathymetry.from_function(lambda e, n: np.where(e > 2, np.nan, 1.0), (0, 0, 4, 4), 1.0)
+    # land (depth <= 0) and unknown ground (NaN) are data, no longer errors
+    sloped = Bathymetry.from_function(lambda e, n: e - 1.0, (0, 0, 4, 4), 1.0)
+    assert sloped.land[:, :2].all() and not sloped.land[:, 2:].any()
+    holed = Bathymetry.from_function(lambda e, n: np.where(e > 2, np.nan, 1.0), (0, 0, 4, 4),
+                                     1.0)
+    assert holed.known[:, :3].all() and not holed.known[:, 3:].any()
+    assert holed.depth(1.5, 1.0) == 1.0 and math.isnan(holed.depth(2.5, 1.0))
+    with pytest.raises(BathymetryError, match="no known depth"):
+        Bathymetry.from_function(lambda e, n: np.nan + e, (0, 0, 4, 4), 1.0)
+    with pytest.raises(BathymetryError, match="infinite"):
+        Bathymetry.from_function(lambda e, n: np.inf + e, (0, 0, 4, 4), 1.0)
     with pytest.raises(BathymetryError):
         Bathymetry.from_function(plane, (0, 0, 0, 4), 1.0)
 
@@ -287,17 +308,31 @@ def test_scalar_depth_equals_vectorised_and_scipy(rough):
     assert rough.depth(float(rough.x[3]), float(rough.y[5])) == rough.depths[5, 3]
 
 
-def test_outside_the_grid_clamps_to_the_edge(rough):
+def test_outside_the_grid_is_unknown(rough):
+    # (this test asserted a clamp to the grid's edge before; the edge must never act as an
+    # isobath, so off the grid the depth is unknown: NaN)
     rng = np.random.default_rng(13)
     x0, y0, x1, y1 = rough.bounds
-    e = rng.uniform(x0 - 100, x1 + 100, 2000)
-    n = rng.uniform(y0 - 100, y1 + 100, 2000)
-    clamped = np.column_stack([np.clip(n, y0, y1), np.clip(e, x0, x1)])
-    reference = RegularGridInterpolator((rough.y, rough.x), rough.depths)(clamped)
+    e = rng.uniform(x0 - 30, x1 + 30, 2000)
+    n = rng.uniform(y0 - 30, y1 + 30, 2000)
+    on = (e >= x0) & (e <= x1) & (n >= y0) & (n <= y1)
+    assert 200 < on.sum() < 1800
+    reference = RegularGridInterpolator((rough.y, rough.x), rough.depths, bounds_error=False,
+                                        fill_value=np.nan)(np.column_stack([n, e]))
+    assert np.isnan(reference[~on]).all()
     scalar = np.array([rough.depth(a, b) for a, b in zip(e, n)])
-    assert np.abs(scalar - reference).max() < 1e-12
-    assert np.abs(rough.depth_many(e, n) - reference).max() < 1e-12
-    assert rough.depth(-math.inf, math.inf) == rough.depths[-1, 0]
+    assert np.array_equal(np.isnan(scalar), ~on) and np.array_equal(np.isnan(reference), ~on)
+    assert np.abs(scalar[on] - reference[on]).max() < 1e-12
+    many = rough.depth_many(e, n)
+    assert np.array_equal(np.isnan(many), ~on)
+    assert np.abs(many[on] - reference[on]).max() < 1e-12
+    for e_, n_ in ((-math.inf, math.inf), (math.inf, y0), (x0, -math.inf)):
+        assert math.isnan(rough.depth(e_, n_)) and math.isnan(float(rough.depth_many(e_, n_)))
+    # the edges and the corners themselves are on the grid
+    assert rough.depth(x0, y0) == rough.depths[0, 0]
+    assert rough.depth(x1, y1) == pytest.approx(rough.depths[-1, -1], abs=1e-12)
+    assert rough.depth_many(x1, y1) == pytest.approx(rough.depths[-1, -1], abs=1e-12)
+    assert math.isnan(rough.depth(x1 + 1e-6, y1)) and math.isnan(rough.depth(x0, y0 - 1e-6))
 
 
 def test_depth_many_broadcasts_and_nan(rough):
@@ -470,7 +505,8 @@ def test_bundled_files_load(bundled):
     x0, y0, x1, y1 = bathy.bounds
     for zone, (e, n) in mission["zones"].items():
         assert x0 <= e <= x1 and y0 <= n <= y1, zone
-    assert bathy.depths.min() >= 0.0
+        assert bathy.depth(e, n) > 0.0, zone  # known water: inside the survey's hull
+    assert np.nanmin(bathy.depths) >= 0.0
 
 
 def test_bundled_files_close_the_cycles(bundled):
@@ -510,7 +546,10 @@ def test_bay_dock_is_at_the_shore():
         zones = yaml.safe_load(f)["zones"]
     bathy = Bathymetry.load(os.path.join(EXAMPLES, "bay_bathy.xyz"))
     assert bathy.depth(*zones["dock"]) == pytest.approx(1.0, abs=0.1)
-    assert bathy.depth(zones["dock"][0], zones["dock"][1] - 25) < 0.5  # dry land to the south
+    # the bottom comes up towards the shore south of the dock, to the survey's last
+    # soundings; beyond them (the boat stayed off the shallows) the ground is unknown
+    assert bathy.depth(zones["dock"][0], zones["dock"][1] - 12) < 0.6
+    assert math.isnan(bathy.depth(zones["dock"][0], zones["dock"][1] - 25))
 
 
 def test_bundled_files_regenerate_identically(tmp_path):
