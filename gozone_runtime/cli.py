@@ -165,7 +165,11 @@ def _non_negative(text: str) -> float:
 
 
 def _sim_options(c) -> None:
-    c.add_argument("--bathymetry", metavar="F", help="point file (default: the mission's)")
+    c.add_argument("--bathymetry", metavar="F",
+                   help="point file, NetCDF or GeoTIFF grid (default: the mission's)")
+    c.add_argument("--kriging", choices=["ordinary"],
+                   help="grid a point file by ordinary kriging (pykrige) instead of the "
+                        "linear interpolation")
     c.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     c.add_argument("--noise", type=_non_negative, default=0.02, metavar="S",
                    help="echosounder noise, metres (default 0.02)")
@@ -377,7 +381,7 @@ def _bathymetry(args, mission):
     if path is None:
         raise UsageError("no bathymetry: give --bathymetry F, or `bathymetry: FILE` in the "
                          "mission")
-    return Bathymetry.load(path)
+    return Bathymetry.load(path, origin=mission.origin, kriging=getattr(args, "kriging", None))
 
 
 def _simulation(args, out, journal=None, resume=False, pace=None):
