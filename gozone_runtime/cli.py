@@ -700,7 +700,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except GozoneError as exc:
         code = _error(out, wants_json, str(exc), EXIT_USAGE)
     except ValueError as exc:  # the lower layers' input errors: bathymetry, journal
-        if type(exc).__name__ not in ("BathymetryError", "JournalError", "BagError"):
+        if type(exc).__name__ not in ("BathymetryError", "JournalError", "BagError",
+                                      "UnrunnableNet"):
             if os.environ.get("GOZONE_DEBUG"):
                 raise
             code = _error(out, wants_json, f"internal error: ValueError: {exc} "

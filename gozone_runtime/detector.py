@@ -1,4 +1,5 @@
-"""Isobath detection on echosounder readings: arming, confirmed crossing, spikes, frozen sensor.
+"""Isobath detection on echosounder readings (arming, confirmed crossing, spikes), and the
+watches of the faults: a lost or frozen sensor, water too shallow.
 
 A crossing of the isobath ``depth`` going ``deeper`` is detected like a Schmitt trigger:
 
@@ -24,7 +25,7 @@ from __future__ import annotations
 
 from typing import Optional
 
-__all__ = ["IsobathDetector", "FrozenSensor"]
+__all__ = ["IsobathDetector", "SensorWatch", "ShallowWatch"]
 
 
 class IsobathDetector:
@@ -99,25 +100,74 @@ class IsobathDetector:
                 "side": self.side}
 
 
-class FrozenSensor:
-    """Notices an echosounder that repeats the very same reading for longer than ``after`` s."""
+class SensorWatch:
+    """Time of the last *fresh* reading of one sensor, in mission time.
 
-    __slots__ = ("after", "value", "since", "reported")
+    A reading is fresh when it is usable (not None) and differs from the one before it: a
+    frozen sensor repeats the very same value, and repeats are not fresh. :meth:`lost` says
+    whether ``timeout`` seconds have passed since the last fresh reading (or since
+    :meth:`grace`, the mission start or a resume).
 
-    def __init__(self, after: float = 5.0):
-        self.after = after
+    >>> w = SensorWatch(5.0); w.grace(0.0)
+    >>> [w.feed(t, x) for t, x in ((1, 2.0), (2, 2.0), (3, None))]
+    [True, False, False]
+    >>> w.lost(5.9), w.lost(6.0)
+    (False, True)
+    """
+
+    __slots__ = ("timeout", "fresh_at", "value", "repeats")
+
+    def __init__(self, timeout: float):
+        self.timeout = timeout
+        self.fresh_at = 0.0
         self.value = None
-        self.since = None
-        self.reported = False
+        self.repeats = 0
 
-    def feed(self, t: float, reading: Optional[float]) -> bool:
-        """True exactly once per frozen episode, when it has lasted ``after`` seconds."""
+    def grace(self, now: float) -> None:
+        """Count from ``now``: the sensor has ``timeout`` seconds to show a fresh reading."""
+        self.fresh_at = now
+
+    def feed(self, now: float, reading: Optional[float]) -> bool:
+        """Note a reading (None: none); True when it is fresh."""
         if reading is None:
             return False
-        if reading != self.value:
-            self.value, self.since, self.reported = reading, t, False
+        if reading == self.value:
+            self.repeats += 1
             return False
-        if not self.reported and t - self.since >= self.after:
-            self.reported = True
-            return True
-        return False
+        self.value, self.fresh_at, self.repeats = reading, now, 0
+        return True
+
+    def lost(self, now: float) -> bool:
+        return now - self.fresh_at >= self.timeout
+
+    def why(self) -> str:
+        """Why the sensor counts as lost (for the operator)."""
+        if self.repeats:
+            return f"frozen: the same reading {self.value} repeated {self.repeats} times"
+        return "no reading"
+
+    def state(self) -> dict:
+        return {"fresh_at": self.fresh_at, "value": self.value, "repeats": self.repeats}
+
+
+class ShallowWatch:
+    """Water shallower than ``depth`` under the vehicle, confirmed by ``confirm`` readings in a
+    row (like an isobath crossing: a single spike does not count; a missing reading neither
+    counts nor restarts).
+
+    >>> w = ShallowWatch(0.5, 2)
+    >>> [w.feed(x) for x in (0.4, 0.9, 0.4, None, 0.3)]
+    [False, False, False, False, True]
+    """
+
+    __slots__ = ("depth", "confirm", "count")
+
+    def __init__(self, depth: float, confirm: int):
+        self.depth = depth
+        self.confirm = max(1, int(confirm))
+        self.count = 0
+
+    def feed(self, reading: Optional[float]) -> bool:
+        if reading is not None:
+            self.count = self.count + 1 if reading < self.depth else 0
+        return self.count >= self.confirm

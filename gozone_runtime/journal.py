@@ -19,7 +19,7 @@ from typing import Optional, Union
 
 __all__ = ["Journal", "read_journal", "JournalError"]
 
-VERSION = 1
+VERSION = 2
 
 
 class JournalError(ValueError):

@@ -2,31 +2,54 @@
 
 ::
 
-    sup = Supervisor(net, journal="run.jsonl")
-    cmd = sup.step(Observation(t=12.3, depth=1.42))   # Command(heading=90.0, speed=0.8, ...)
+    sup = Supervisor(net, journal="run.jsonl", sensors=("echosounder", "compass"))
+    cmd = sup.step(Observation(t=12.3, depth=1.42, heading=88.0))   # Command(90.0, 0.8, ...)
 
-Life cycle: the first observation starts the mission clock in the first step; each
-:meth:`Supervisor.step` feeds the echosounder reading to the current step's detector, fires
-at most one transition whose guard holds inside its interval (an arrival or an arming before
-a timeout at the same instant), and returns the command of the last firing. ``done`` and
-``abort`` end it; the command then stays ``done`` (stop) or ``abort`` (stop, surface).
+The supervisor is an interpreter of the net's time Petri net semantics (the semantics
+:mod:`petri.stateclass` proves): a marking, and for each enabled transition the mission time at
+which it became enabled. A transition keeps its clock across a firing that leaves it enabled
+(that is what lets a step's timeout count from the step's start, through its arming); it is
+*newly enabled*, and its clock restarts, when it is the one that fired or when the firing took a
+token it needs. A transition fires only inside its static interval ``[earliest, latest]``
+counted from its enabling:
 
-Clocks. ``t`` is the vehicle's clock; mission time is ``t`` less the time spent under manual
-control (``Observation(manual=True)`` pauses: nothing fires, clocks stop). A step's clock starts
-when the step is entered; its timeout counts from there, arming included (tighter than the
-net's static intervals, which restart at the arming: those over-approximate). Measured
-durations (``elapsed_as``) are the mission time a step took the first time it ran.
+- time-driven guards (elapsed, measured duration, timeout, mission time, no guard) fire at their
+  due time, clamped into the interval;
+- sensor guards (near side, isobath, sensor lost, shallow) fire when they hold, never before the
+  interval's start; the supervisor runs them only with an unbounded end (it cannot force the sea
+  to show an isobath), and :func:`check_runnable` refuses a net that says otherwise.
 
-Echosounder. Missing readings (None, NaN) are ignored; isolated spikes are rejected by the
-confirmation count; the hysteresis band separates arming from firing
-(:class:`~gozone_runtime.detector.IsobathDetector`); a frozen sensor (the very same reading for
-more than ``frozen_after`` seconds) is reported once as an event.
+At each observation the supervisor fires, one after the other, every transition that is due by
+then (the earliest due first; at the same instant arrivals and armings before timeouts, timeouts
+before faults), and returns the command of the last firing. ``done`` and ``abort`` end it; the
+command then stays ``done`` (stop) or ``abort`` (stop, surface) and :attr:`abort_reason` says why
+(``timeout``, ``echosounder_lost``, ``compass_lost``, ``shallow``, ``max_duration``).
 
-Journal. Every firing is written (flushed and fsynced) before :meth:`step` returns, with what
-resuming needs: :meth:`Supervisor.resume` rebuilds the marking, the step's clock and the
-measured durations from the journal alone (the net is in its first record). A simulated
-vehicle's checkpoint taken at each firing comes back as :attr:`Supervisor.vehicle_checkpoint`,
-so a killed simulation restarts from its last firing and ends as an uninterrupted one would.
+Clocks. Mission time starts at the first observation and advances by the difference between
+successive observation times ``t``, less the time under manual control
+(``Observation(manual=True)`` pauses: nothing fires, clocks stop). ``t`` is checked:
+
+- a NaN or infinite ``t`` is refused (event ``clock_invalid``): its readings are discarded and
+  nothing but the time-driven exits (timeouts, lost sensors) may fire; mission time advances by
+  one observation period, so a broken clock does not stop the timeouts;
+- time running backwards (event ``clock_backwards``) or jumping forward by more than
+  ``max_gap`` (default ``safety.sensor_timeout``; event ``clock_jump``) advances mission time by
+  one observation period (the median of the last sane increments), not by the jump: a clock
+  stepped back or forward never fires nor postpones a step by itself.
+
+Faults. With the echosounder (always) and the compass (when ``"compass"`` is in ``sensors``), no
+fresh reading for ``safety.sensor_timeout`` s of mission time fires the step's lost-sensor fault:
+a missing reading (None, NaN, negative) and a frozen one (the very same value again) are not
+fresh. Water shallower than ``safety.min_depth``, confirmed by ``detection.confirm`` readings,
+fires the shallow fault; mission time beyond ``safety.max_duration`` the endurance fault. The
+faults are transitions of the net, from every step place.
+
+Journal. Every firing is written (flushed and fsynced) before :meth:`step` returns, with its
+mission time, so :meth:`Supervisor.resume` rebuilds the marking and every clock by firing the
+journal's transitions again at their times; the measured durations and the detectors' states
+come back too, and ``meta`` (the first record's JSON-able dict) is :attr:`Supervisor.meta`.
+A ``checkpoint`` callable's result (a simulated vehicle's state) is kept with each firing and
+comes back as :attr:`Supervisor.vehicle_checkpoint`.
 """
 
 from __future__ import annotations
@@ -34,20 +57,30 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections import deque
 from typing import Callable, Optional
 
-from petri.guards import (AfterElapsed, AfterMeasured, Finish, IsobathCrossing, NearSide,
-                          SafeAbort, Steer, Timeout)
-from petri.mission_net import MissionNet
+from petri.guards import (FAULTS, AfterElapsed, AfterMeasured, Finish, IsobathCrossing,
+                          MissionTime, NearSide, SafeAbort, SensorLost, Shallow, Steer, Timeout)
+from petri.mission_net import AUX_ROLES, MissionNet
 from vehicles.protocol import Command, Observation
 
-from .detector import FrozenSensor, IsobathDetector
+from .detector import IsobathDetector, SensorWatch, ShallowWatch
 from .journal import Journal, JournalError, read_journal
 
-__all__ = ["Supervisor", "net_digest"]
+__all__ = ["Supervisor", "net_digest", "check_runnable", "UnrunnableNet", "SENSORS"]
 
+SENSORS = ("echosounder", "compass")
 _DONE = Command(None, 0.0, done=True)
 _ABORT = Command(None, 0.0, abort=True, surface=True)
+_EPS = 1e-9
+_TIME_GUARDS = (AfterElapsed, AfterMeasured, Timeout, MissionTime)
+_SENSOR_GUARDS = (NearSide, IsobathCrossing, SensorLost, Shallow)
+_PRIORITY = {"arm": 0, "arrive": 0, "timeout": 1, "clock": 1, "fault": 2}
+
+
+class UnrunnableNet(ValueError):
+    """A net the supervisor cannot run as its semantics says (bad input, exit 2)."""
 
 
 def net_digest(net: MissionNet) -> str:
@@ -64,78 +97,191 @@ def _command_of(action, fallback: Optional[Command] = None) -> Command:
     return fallback if fallback is not None else Command(None, 0.0)
 
 
+def check_runnable(net: MissionNet, sensors=("echosounder",)) -> None:
+    """Refuse a net the supervisor cannot run faithfully.
+
+    Raises
+    ------
+    UnrunnableNet
+        Naming the first thing wrong: an unknown sensor; no token; a goal or abort place
+        missing; an interval that is empty, negative or open on the left; a time-driven
+        transition whose due time is outside its interval; a sensor guard with a finite upper
+        bound (the net would then promise the sensor event by that time); a step place without
+        an exit to ``abort`` for each fault the vehicle can have; a place with no way out.
+    """
+    name = net.name
+    for s in sensors:
+        if s not in SENSORS:
+            raise UnrunnableNet(f"unknown sensor {s!r} (the supervisor knows "
+                                f"{', '.join(SENSORS)})")
+    if "echosounder" not in sensors:
+        raise UnrunnableNet("the supervisor needs the echosounder among the sensors")
+    for p in (net.goal, net.abort):
+        if p not in net.places:
+            raise UnrunnableNet(f"net {name}: no place {p!r}")
+    if not any(p.tokens for p in net.places.values()):
+        raise UnrunnableNet(f"net {name}: the initial marking is empty")
+    out: dict[str, list] = {p: [] for p in net.places}
+    for t in net.transitions.values():
+        lo, hi = t.interval
+        where = f"net {name}: transition {t.id}"
+        if not (math.isfinite(lo) and lo >= 0.0) or math.isnan(hi) or hi < lo:
+            raise UnrunnableNet(f"{where}: interval [{lo:g}, {hi:g}] cannot be run")
+        for p in list(t.inputs) + list(t.outputs):
+            if p not in net.places:
+                raise UnrunnableNet(f"{where}: unknown place {p!r}")
+        for p in t.inputs:
+            out[p].append(t)
+        g = t.guard
+        if isinstance(g, _SENSOR_GUARDS):
+            if not math.isinf(hi):
+                raise UnrunnableNet(
+                    f"{where}: its guard ({g.kind}) waits on a sensor but its interval ends at "
+                    f"{hi:g} s; the supervisor cannot make the sensor event happen by then "
+                    "(give it [a, w[ and a timeout beside it)")
+        elif isinstance(g, (AfterElapsed, Timeout)):
+            if not lo - _EPS <= g.seconds <= hi + _EPS:
+                raise UnrunnableNet(f"{where}: due at {g.seconds:g} s, outside its interval "
+                                    f"[{lo:g}, {hi:g}]")
+        elif g is None:
+            if hi != lo:
+                raise UnrunnableNet(f"{where}: no guard, so it fires at {lo:g} s; its interval "
+                                    f"must be [{lo:g}, {lo:g}]")
+        elif not isinstance(g, (AfterMeasured, MissionTime)):
+            raise UnrunnableNet(f"{where}: unknown guard {g!r}")
+        if t.fault is not None and t.fault not in FAULTS:
+            raise UnrunnableNet(f"{where}: unknown fault {t.fault!r}")
+    needed = [f"{s}_lost" for s in sensors] + ["shallow"]
+    if (net.safety or {}).get("max_duration") is not None:
+        needed.append("max_duration")
+    for p in net.places.values():
+        if p.role in ("done", "abort") or p.role in AUX_ROLES:
+            continue
+        if not out[p.id]:
+            raise UnrunnableNet(f"net {name}: place {p.id} has no way out (the vehicle would "
+                                "wait there for ever)")
+        if p.role in ("step", "arming"):
+            have = {t.fault for t in out[p.id] if t.fault is not None}
+            missing = [f for f in needed if f not in have]
+            if missing:
+                raise UnrunnableNet(f"net {name}: place {p.id} has no {', '.join(missing)} "
+                                    "exit to abort (build the net for these sensors)")
+
+
 class Supervisor:
     """Runs a :class:`~petri.mission_net.MissionNet` on a stream of observations.
 
     Parameters
     ----------
     net : MissionNet
-        A validated mission net.
+        A validated mission net (checked by :func:`check_runnable`).
     journal : path, optional
         Where to keep the journal (created afresh).
-    frozen_after : float
-        Seconds of identical echosounder readings after which a frozen sensor is reported.
+    sensors : tuple of str
+        What the vehicle has: ``"echosounder"`` (required) and ``"compass"``. With the compass,
+        an observation whose ``heading`` is None is a missing compass reading.
+    meta : dict, optional
+        JSON-able data kept in the journal's first record (e.g. a simulation's options);
+        :meth:`resume` gives it back as :attr:`meta`.
     checkpoint : callable, optional
-        Called at each firing; its JSON-able result (a simulated vehicle's state) goes into the
-        journal record.
+        Called at each firing; its JSON-able result (a simulated vehicle's state) goes into
+        the journal record.
+    max_gap : float, optional
+        A forward step of the clock larger than this is a jump (default: the net's
+        ``sensor_timeout``).
 
     Attributes
     ----------
+    marking : dict[str, int]
+        Tokens by place.
     place : str
-        The marked place.
+        The marked step (or ``done``/``abort``) place.
+    time : float
+        Mission time (s since the first observation, pauses and clock faults excluded).
     fired : list[dict]
-        Each firing: ``t``, ``transition``, ``step`` (the plan step it ended), ``to``.
+        Each firing: ``t`` (the observation's clock, None when it was invalid), ``time``
+        (mission time), ``transition``, ``step`` (the plan step), ``to``.
     events : list[dict]
         ``t``, ``kind``, ``message`` of what the operator should know.
     measured : dict[str, float]
         Measured durations by net variable.
+    abort_reason : str or None
+
+    Raises
+    ------
+    UnrunnableNet
+        From :func:`check_runnable`.
     """
 
-    def __init__(self, net: MissionNet, journal=None, *, frozen_after: float = 5.0,
-                 checkpoint: Optional[Callable[[], dict]] = None):
+    def __init__(self, net: MissionNet, journal=None, *, sensors=("echosounder",),
+                 meta: Optional[dict] = None, checkpoint: Optional[Callable[[], dict]] = None,
+                 max_gap: Optional[float] = None):
+        sensors = tuple(sensors)
+        check_runnable(net, sensors)
         self.net = net
-        self.frozen_after = frozen_after
+        self.sensors = sensors
+        self.meta = meta
         self.checkpoint = checkpoint
-        marked = [p.id for p in net.places.values() if p.tokens]
-        if len(marked) != 1:
-            raise ValueError(f"a mission net starts with one token; this one has {len(marked)}")
-        self.place = marked[0]
-        self._out = {p: [] for p in net.places}
-        for t in net.transitions.values():
-            self._out[next(iter(t.inputs))].append(t)
-        for p in self._out:  # arrivals and armings before timeouts at the same instant
-            self._out[p].sort(key=lambda t: t.role == "timeout")
+        safety = net.safety or {}
+        self.sensor_timeout = float(safety.get("sensor_timeout", 5.0))
+        self.min_depth = float(safety.get("min_depth", 0.5))
+        self.max_gap = float(max_gap) if max_gap is not None else self.sensor_timeout
+        confirm = next((t.guard.confirm for t in net.transitions.values()
+                        if isinstance(t.guard, Shallow)), 3)
+        self._order = {tid: k for k, tid in enumerate(net.transitions)}
+        self._trs = list(net.transitions.values())
+        self.marking: dict[str, int] = {p.id: p.tokens for p in net.places.values()}
+        self._enabled: dict[str, float] = {}
         self.fired: list[dict] = []
         self.events: list[dict] = []
         self.measured: dict[str, float] = {}
+        self.abort_reason: Optional[str] = None
         self.vehicle_checkpoint: Optional[dict] = None
         self.started = False
         self.paused = False
-        self._pause_since = 0.0
         self.paused_total = 0.0
-        self.step_start = 0.0  # mission time when the current step began
+        self.time = 0.0
         self.last_t: Optional[float] = None
+        self._credited = 0.0  # mission time advanced since the last valid t
+        self._increments: deque = deque(maxlen=9)
+        self._clock_fault: Optional[str] = None
+        self._resumed = False
         self._command = _command_of(net.initial_action)
-        self._frozen = FrozenSensor(frozen_after)
+        self._step_start: dict[int, float] = {}
+        self._detectors: dict[int, IsobathDetector] = {}
+        self._watch = {s: SensorWatch(self.sensor_timeout) for s in sensors}
+        self._shallow = ShallowWatch(self.min_depth, confirm)
         self._unset_reported: set[str] = set()
-        self._enter(self.place, keep_detector=False)
+        for p in net.places.values():
+            if p.tokens and p.step is not None:
+                self._step_start[p.step] = 0.0
+        self._refresh(None, 0.0)
         self._journal = Journal(journal) if journal is not None else None
         if self._journal is not None:
-            self._journal.write({"kind": "start", "version": 1, "digest": net_digest(net),
-                                 "net": net.to_dict()})
+            self._journal.write({"kind": "start", "version": 2, "digest": net_digest(net),
+                                 "sensors": list(sensors), "meta": meta, "net": net.to_dict()})
 
     # --- state --------------------------------------------------------------------------
     @property
+    def place(self) -> str:
+        main = [p for p, n in self.marking.items()
+                if n and self.net.places[p].role not in AUX_ROLES]
+        for p in main:
+            if self.net.places[p].role in ("done", "abort"):
+                return p
+        return main[0] if main else next(p for p, n in self.marking.items() if n)
+
+    @property
     def finished(self) -> bool:
-        return self.net.places[self.place].role in ("done", "abort")
+        return bool(self.marking.get(self.net.goal) or self.marking.get(self.net.abort))
 
     @property
     def done(self) -> bool:
-        return self.place == self.net.goal
+        return bool(self.marking.get(self.net.goal))
 
     @property
     def aborted(self) -> bool:
-        return self.place == self.net.abort
+        return bool(self.marking.get(self.net.abort))
 
     @property
     def command(self) -> Command:
@@ -146,128 +292,268 @@ class Supervisor:
     def step_number(self) -> Optional[int]:
         return self.net.places[self.place].step
 
+    @property
+    def step_start(self) -> Optional[float]:
+        """Mission time at which the current step began."""
+        return self._step_start.get(self.step_number)
+
     def state(self) -> dict:
         """A JSON-able picture of the supervisor (for /gozone/state and logs)."""
         c = self._command
         return {"place": self.place, "step": self.step_number, "paused": self.paused,
-                "finished": self.finished, "measured": dict(self.measured),
+                "finished": self.finished, "time": self.time,
+                "abort_reason": self.abort_reason,
+                "marking": {p: n for p, n in self.marking.items() if n},
+                "measured": dict(self.measured),
                 "last_firing": self.fired[-1] if self.fired else None,
                 "command": {"heading": c.heading, "speed": c.speed, "done": c.done,
                             "abort": c.abort}}
 
-    def show(self) -> str:
-        """An ascii picture of the mission's progress, one line a step."""
-        lines = []
-        for p in self.net.places.values():
-            if p.role not in ("step", "done", "abort"):
-                continue
-            here = self.place == p.id or (self.net.places[self.place].role == "arming"
-                                          and self.net.places[self.place].step == p.step
-                                          and p.role == "step")
-            mark = "-->" if here else "   "
-            what = p.id if p.step is None else f"{p.step:>3} {p.source} -> {p.target}" + (
-                f" (lap {p.lap})" if p.lap else "")
-            lines.append(f"{mark} {what}")
-        return "\n".join(lines)
+    # --- the net's semantics ------------------------------------------------------------
+    def _is_enabled(self, t, marking) -> bool:
+        return all(marking.get(p, 0) >= w for p, w in t.inputs.items())
 
-    # --- running ------------------------------------------------------------------------
-    def _enter(self, place: str, keep_detector: bool) -> None:
-        self.place = place
-        self._moves = self._out[place]
-        if not keep_detector:
-            self._detector = None
-            for t in self._moves:
+    def _refresh(self, fired, at: float) -> None:
+        """Recompute the enabled transitions after ``fired`` (None: the initial marking); the
+        newly enabled ones get clock ``at``."""
+        before = self._enabled
+        if fired is not None:
+            between = dict(self.marking)
+            for p, w in fired.outputs.items():
+                between[p] -= w
+        now: dict[str, float] = {}
+        for t in self._trs:
+            if not self._is_enabled(t, self.marking):
+                continue
+            if (fired is not None and t.id != fired.id and t.id in before
+                    and self._is_enabled(t, between)):
+                now[t.id] = before[t.id]  # persistent: keeps its clock
+            else:
+                now[t.id] = at
                 g = t.guard
-                if isinstance(g, (NearSide, IsobathCrossing)):
-                    self._detector = IsobathDetector(g.depth, g.going, g.hysteresis, g.confirm)
-                    break
+                if isinstance(g, NearSide):
+                    self._detectors[t.step] = IsobathDetector(g.depth, g.going, g.hysteresis,
+                                                              g.confirm)
+                elif isinstance(g, IsobathCrossing):
+                    d = self._detectors.get(t.step)
+                    if d is None or not d.armed:
+                        self._detectors[t.step] = IsobathDetector(g.depth, g.going,
+                                                                  g.hysteresis, g.confirm)
+        self._enabled = now
+        live = {self.net.transitions[t].step for t in now
+                if isinstance(self.net.transitions[t].guard, (NearSide, IsobathCrossing))}
+        for s in list(self._detectors):
+            if s not in live:
+                del self._detectors[s]
 
-    def step(self, obs: Observation) -> Command:
-        """Feed one observation; fire at most one transition; return the command."""
-        t = obs.t
-        if self.finished:
-            return self._command
-        if not self.started:
-            self.started = True
-            self.step_start = t - self.paused_total
-        if obs.manual:
-            if not self.paused:
-                self.paused, self._pause_since = True, t
-                self._log({"kind": "pause", "t": t})
-            self.last_t = t
-            return self._command
-        if self.paused:
-            self.paused = False
-            self.paused_total += t - self._pause_since
-            self._log({"kind": "unpause", "t": t, "paused_total": self.paused_total})
-        self.last_t = t
-        depth = obs.depth
-        if depth is not None and not (depth >= 0.0 and depth != math.inf):  # NaN, inf, < 0
-            depth = None
-        if depth is not None and self._frozen.feed(t, depth):
-            self._event(t, "frozen_echosounder",
-                        f"the echosounder has read {depth} m for {self.frozen_after:g} s")
-        elapsed = t - self.paused_total - self.step_start
-        det = self._detector
-        for tr in self._moves:
-            g = tr.guard
-            if elapsed < tr.interval[0]:
-                continue
-            if isinstance(g, Timeout):
-                holds = elapsed >= g.seconds
-            elif isinstance(g, AfterElapsed):
-                holds = elapsed >= g.seconds
-            elif isinstance(g, IsobathCrossing):
-                holds = det.feed_crossing(depth)
-            elif isinstance(g, NearSide):
-                holds = det.feed_arming(depth)
-            elif isinstance(g, AfterMeasured):
-                value = self.measured.get(g.variable, g.default)
-                if value is None:
-                    if tr.id not in self._unset_reported:
-                        self._unset_reported.add(tr.id)
-                        self._event(t, "unset_duration", f"{tr.id}: the duration of "
-                                    f"{g.source[0]} -> {g.source[1]} is not measured yet")
-                    holds = False
-                else:
-                    holds = elapsed >= value
-            else:  # no guard: fires as soon as its interval opens
-                holds = True
-            if holds:
-                self._fire(tr, t, elapsed)
-                break
-        return self._command
+    def _due(self, t, enabled_at: float) -> Optional[float]:
+        """When a time-driven transition fires (None: not time-driven, or not yet known)."""
+        lo, hi = t.interval
+        g = t.guard
+        if g is None:
+            value = lo
+        elif isinstance(g, (AfterElapsed, Timeout)):
+            value = g.seconds
+        elif isinstance(g, MissionTime):
+            value = g.seconds - enabled_at  # absolute mission time
+        elif isinstance(g, AfterMeasured):
+            value = self.measured.get(g.variable, g.default)
+            if value is None:
+                if t.id not in self._unset_reported:
+                    self._unset_reported.add(t.id)
+                    self._event("unset_duration", f"{t.id}: the duration of {g.source[0]} -> "
+                                f"{g.source[1]} is not measured yet")
+                return None
+        else:
+            return None
+        return enabled_at + min(max(value, lo), hi)
 
-    def _fire(self, tr, t: float, elapsed: float) -> None:
-        target = next(iter(tr.outputs))
-        same_step = tr.role == "arm"
-        if tr.role != "arm":
-            measure = getattr(tr.action, "measure", None)
-            if measure and measure not in self.measured:
-                self.measured[measure] = elapsed
-            self.step_start = t - self.paused_total
-        self._command = _command_of(tr.action, self._command)
-        record = {"t": t, "transition": tr.id, "step": tr.step, "to": target}
+    def _fire(self, t, obs_t: Optional[float]) -> None:
+        for p, w in t.inputs.items():
+            self.marking[p] -= w
+        for p, w in t.outputs.items():
+            self.marking[p] = self.marking.get(p, 0) + w
+        measure = getattr(t.action, "measure", None)
+        if measure and measure not in self.measured:
+            self.measured[measure] = self.time - self._step_start.get(t.step, 0.0)
+        for p in t.outputs:
+            s = self.net.places[p].step
+            if s is not None and s != t.step:
+                self._step_start[s] = self.time
+        self._refresh(t, self.time)
+        if t.action is not None:
+            self._command = _command_of(t.action, self._command)
+        if self.marking.get(self.net.abort) and self.abort_reason is None:
+            self.abort_reason = t.fault or "timeout"
+        target = next((p for p in t.outputs if self.net.places[p].role not in AUX_ROLES),
+                      next(iter(t.outputs), None))
+        record = {"t": obs_t, "time": self.time, "transition": t.id, "step": t.step,
+                  "to": target}
         self.fired.append(record)
-        self._enter(target, keep_detector=same_step)
         if self._journal is not None:
-            entry = {"kind": "fire", **record, "step_start": self.step_start,
-                     "paused_total": self.paused_total, "measured": self.measured}
-            if same_step and self._detector is not None:
-                entry["detector"] = self._detector.state()
+            entry = {"kind": "fire", **record, "measured": self.measured,
+                     "detectors": {str(s): d.state() for s, d in self._detectors.items()},
+                     "paused_total": self.paused_total}
+            if self.abort_reason is not None:
+                entry["abort_reason"] = self.abort_reason
             if self.checkpoint is not None:
                 entry["vehicle"] = self.checkpoint()
             self._journal.write(entry)
 
+    # --- clocks -------------------------------------------------------------------------
+    def _increment(self) -> float:
+        """One observation period: the median of the last sane increments."""
+        if not self._increments:
+            return min(1.0, self.max_gap / 2.0)
+        return sorted(self._increments)[len(self._increments) // 2]
+
+    def _clock(self, t) -> tuple[float, bool]:
+        """Mission time to add for an observation at ``t``, and whether ``t`` is valid."""
+        try:
+            valid = math.isfinite(t)
+        except TypeError:
+            valid = False
+        if not valid:
+            if self._clock_fault != "invalid":
+                self._clock_fault = "invalid"
+                self._event("clock_invalid", f"observation time {t!r} refused; mission time "
+                            "goes on by one observation period")
+            step = self._increment() if self.started else 0.0
+            self._credited += step
+            return step, False
+        if self.last_t is None:
+            self.last_t, self._resumed = t, False
+            return 0.0, True
+        d = t - self.last_t
+        self.last_t = t
+        credited, self._credited = self._credited, 0.0
+        if self._resumed:  # the world went on while the supervisor was down
+            self._resumed = False
+            if d >= 0.0:
+                return d, True
+        if d < 0.0:
+            self._event("clock_backwards", f"the clock went back {-d:g} s (to {t:g}); mission "
+                        "time goes on by one observation period")
+            return self._increment(), True
+        if d > self.max_gap + credited:
+            self._event("clock_jump", f"the clock jumped {d:g} s forward (to {t:g}); mission "
+                        "time goes on by one observation period")
+            return self._increment(), True
+        self._clock_fault = None
+        if d > 0.0 and not credited:
+            self._increments.append(d)
+        return max(0.0, d - credited), True
+
+    # --- running ------------------------------------------------------------------------
+    def step(self, obs: Observation) -> Command:
+        """Feed one observation; fire what is due; return the command."""
+        if self.finished:
+            return self._command
+        dt, valid = self._clock(obs.t)
+        obs_t = obs.t if valid else None
+        first = not self.started
+        if first:
+            self.started = True
+            for w in self._watch.values():
+                w.grace(self.time)
+        if obs.manual:
+            if not self.paused:
+                self.time += dt
+                self.paused = True
+                self._log({"kind": "pause", "t": obs_t, "time": self.time})
+            else:
+                self.paused_total += dt
+            return self._command
+        if self.paused:
+            self.paused = False
+            self.paused_total += dt
+            self._log({"kind": "unpause", "t": obs_t, "time": self.time,
+                       "paused_total": self.paused_total})
+            dt = 0.0
+        self.time += dt
+        depth = _usable(obs.depth) if valid else None
+        heading = _usable_heading(obs.heading) if valid else None
+        self._watch["echosounder"].feed(self.time, depth)
+        if "compass" in self._watch:
+            self._watch["compass"].feed(self.time, heading)
+        shallow = self._shallow.feed(depth)
+        holds = self._sense(depth if valid else None, valid)
+        self._run(holds, shallow, obs_t, valid)
+        return self._command
+
+    def _sense(self, depth, valid: bool) -> dict:
+        """Feed each live isobath detector once; what each sensor-guarded transition says."""
+        holds: dict[str, bool] = {}
+        if not valid:
+            return holds
+        arming = {self.net.transitions[t].step for t in self._enabled
+                  if isinstance(self.net.transitions[t].guard, NearSide)}
+        fed: dict[int, bool] = {}
+        for tid in self._enabled:
+            t = self.net.transitions[tid]
+            g = t.guard
+            if isinstance(g, NearSide):
+                if t.step not in fed:
+                    fed[t.step] = self._detectors[t.step].feed_arming(depth)
+                holds[tid] = fed[t.step]
+            elif isinstance(g, IsobathCrossing) and t.step not in arming:
+                if t.step not in fed:
+                    fed[t.step] = self._detectors[t.step].feed(depth)
+                holds[tid] = fed[t.step]
+        return holds
+
+    def _run(self, holds: dict, shallow: bool, obs_t, valid: bool) -> None:
+        lost = {s: w.lost(self.time) for s, w in self._watch.items()}
+        for _ in range(4 * len(self._trs) + 4):  # every firing consumes; a bound, for safety
+            if self.finished:
+                return
+            best = None
+            for tid, since in self._enabled.items():
+                t = self.net.transitions[tid]
+                g = t.guard
+                if isinstance(g, (NearSide, IsobathCrossing)):
+                    ok = valid and holds.get(tid, False)
+                    date = self.time
+                elif isinstance(g, SensorLost):
+                    ok = lost.get(g.sensor, False)
+                    date = self.time
+                elif isinstance(g, Shallow):
+                    ok = shallow and valid
+                    date = self.time
+                else:
+                    date = self._due(t, since)
+                    ok = date is not None and date <= self.time + _EPS
+                if not ok or self.time - since < t.interval[0] - _EPS:
+                    continue
+                key = (date, _PRIORITY.get(t.role, 1), self._order[tid])
+                if best is None or key < best[0]:
+                    best = (key, t)
+            if best is None:
+                return
+            t = best[1]
+            if isinstance(t.guard, SensorLost):
+                w = self._watch[t.guard.sensor]
+                self._event(f"{t.guard.sensor}_lost",
+                            f"no fresh {t.guard.sensor} reading for {self.time - w.fresh_at:g} s "
+                            f"({w.why()})")
+            self._fire(t, obs_t)
+        self._event("zero_time_loop", "too many firings at one instant; stopped")
+
+    # --- events and journal -------------------------------------------------------------
     def report_event(self, t: float, kind: str, message: str) -> None:
         """Record an event the operator should know (a vehicle's too: a silent sensor, a lost
         poke), in :attr:`events` and in the journal."""
-        self._event(t, kind, message)
+        self._event(kind, message, t)
 
-    def _event(self, t: float, kind: str, message: str) -> None:
+    def _event(self, kind: str, message: str, t=None) -> None:
+        if t is None:
+            t = self.last_t
+        if t is not None and not (isinstance(t, (int, float)) and math.isfinite(t)):
+            t = None
         e = {"t": t, "kind": kind, "message": message}
         self.events.append(e)
-        self._log({"kind": "event", "t": t, "event": kind, "message": message})
+        self._log({"kind": "event", "t": t, "time": self.time, "event": kind,
+                   "message": message})
 
     def _log(self, record: dict) -> None:
         if self._journal is not None:
@@ -279,45 +565,63 @@ class Supervisor:
 
     # --- resuming -----------------------------------------------------------------------
     @classmethod
-    def resume(cls, journal, *, frozen_after: float = 5.0,
-               checkpoint: Optional[Callable[[], dict]] = None,
-               expect: Optional[MissionNet] = None) -> "Supervisor":
+    def resume(cls, journal, *, sensors=None, checkpoint: Optional[Callable[[], dict]] = None,
+               expect: Optional[MissionNet] = None, max_gap: Optional[float] = None
+               ) -> "Supervisor":
         """Continue a mission from its journal after a restart.
 
-        The marking, the current step's clock, the measured durations, the firings so far and
-        the pause state come back; the journal goes on in the same file. With ``expect``, the
-        journal must hold that very net (the same mission and query).
+        The marking and every transition's clock (by firing the journal's transitions again at
+        their mission times), the measured durations, the detectors, the firings and events
+        so far, the pause state, :attr:`abort_reason` and :attr:`meta` come back; the journal
+        goes on in the same file. The sensors are the journal's unless given. With
+        ``expect``, the journal must hold that very net (the same mission and query). The
+        first observation after a resume counts the time the supervisor was down (the world
+        went on), and the sensors get ``sensor_timeout`` from then to show a fresh reading.
 
         Raises
         ------
         JournalError
             When the journal cannot be read, or holds another net than ``expect``.
+        UnrunnableNet
+            When the journal's net cannot be run with these sensors.
         """
         records, note = read_journal(journal)
-        net = MissionNet.from_dict(records[0]["net"])
+        start = records[0]
+        net = MissionNet.from_dict(start["net"])
         if expect is not None and net_digest(net) != net_digest(expect):
             raise JournalError(f"{journal}: this journal ran another mission or query "
                                f"({net.query!r}); resume it with that one, or start afresh")
-        sup = cls(net, None, frozen_after=frozen_after, checkpoint=checkpoint)
-        sup.started = False
+        sensors = tuple(sensors) if sensors is not None else tuple(start.get("sensors")
+                                                                   or ("echosounder",))
+        sup = cls(net, None, sensors=sensors, meta=start.get("meta"), checkpoint=checkpoint,
+                  max_gap=max_gap)
         for r in records[1:]:
             kind = r.get("kind")
-            if kind == "fire":
-                tr = net.transitions[r["transition"]]
-                sup.fired.append({k: r[k] for k in ("t", "transition", "step", "to")})
-                sup._command = _command_of(tr.action, sup._command)
-                sup._enter(r["to"], keep_detector=False)
-                if "detector" in r and sup._detector is not None:
-                    d = r["detector"]
-                    sup._detector.armed, sup._detector.side = d["armed"], d["side"]
-                sup.step_start = r["step_start"]
-                sup.paused_total = r["paused_total"]
-                sup.measured = dict(r["measured"])
-                sup.vehicle_checkpoint = r.get("vehicle")
+            if "time" in r and isinstance(r["time"], (int, float)):
+                sup.time = max(sup.time, float(r["time"]))
+            if r.get("t") is not None and kind != "event":
+                sup.last_t = r["t"]
                 sup.started = True
+            if kind == "fire":
+                t = net.transitions.get(r.get("transition"))
+                if t is None or not sup._is_enabled(t, sup.marking):
+                    raise JournalError(f"{journal}: firing {r.get('transition')!r} does not "
+                                       "follow from the journal's net")
+                sup.time = float(r["time"])
+                journal_obj, sup._journal = sup._journal, None
+                sup._fire(t, r["t"])
+                sup._journal = journal_obj
+                sup.measured = dict(r["measured"])
+                for s, d in (r.get("detectors") or {}).items():
+                    det = sup._detectors.get(int(s))
+                    if det is not None:
+                        det.armed, det.crossed = d["armed"], d.get("crossed", False)
+                        det.count, det.side = d.get("count", 0), d["side"]
+                sup.paused_total = r.get("paused_total", sup.paused_total)
+                sup.vehicle_checkpoint = r.get("vehicle")
                 sup.paused = False
             elif kind == "pause":
-                sup.paused, sup._pause_since = True, r["t"]
+                sup.paused = True
             elif kind == "unpause":
                 sup.paused, sup.paused_total = False, r["paused_total"]
             elif kind == "event":
@@ -325,6 +629,31 @@ class Supervisor:
         if sup.vehicle_checkpoint is not None:
             # The vehicle goes back to its state at the last firing: so does the supervisor.
             sup.paused = False
+        sup._resumed = True
+        for w in sup._watch.values():
+            w.grace(sup.time)
         sup._journal = Journal(journal, fresh=False)
-        sup._journal.write({"kind": "restart", "after": len(sup.fired), "note": note})
+        sup._journal.write({"kind": "restart", "after": len(sup.fired), "note": note,
+                            "time": sup.time})
         return sup
+
+
+def _usable(value) -> Optional[float]:
+    """A depth reading, or None for a missing one (None, NaN, inf, negative)."""
+    if value is None:
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) and v >= 0.0 else None
+
+
+def _usable_heading(value) -> Optional[float]:
+    if value is None:
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None

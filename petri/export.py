@@ -69,6 +69,12 @@ def _guard_label(t) -> str:
         return f"timeout {d['seconds']:g} s"
     if k == "elapsed_as":
         return f"t = duration {d['source'][0]}->{d['source'][1]}"
+    if k == "sensor_lost":
+        return f"no fresh {d['sensor']} reading for {d['seconds']:g} s"
+    if k == "shallow":
+        return f"shallower than {d['depth']:g} m"
+    if k == "mission_time":
+        return f"mission time {d['seconds']:g} s"
     way = d["going"] or "either way"
     if k == "near_side":
         return f"near side of {d['depth']:g} m ({way})"

@@ -16,10 +16,18 @@ Guards
 - :class:`IsobathCrossing` — the depth is confirmed (``confirm`` samples in a row) beyond the
   hysteresis band on the far side of ``depth``, going ``deeper``/``shallower`` (None: either).
 - :class:`Timeout` — the step has lasted ``seconds``: the vehicle is lost (report 3.3.1.1).
+- :class:`SensorLost` — no fresh reading of ``sensor`` (``echosounder``, ``compass``) for
+  ``seconds`` of mission time: a missing reading (None, NaN) or a frozen one (the very same
+  value again) is not fresh.
+- :class:`Shallow` — the water under the vehicle is confirmed (``confirm`` readings in a row)
+  shallower than ``depth`` (``safety.min_depth``).
+- :class:`MissionTime` — the mission has lasted ``seconds`` (``safety.max_duration``).
 
-Urgent guards depend on time alone: once enabled, the transition fires at the latest at its
-interval's end. The others are the environment's choice: they may become true anywhere inside
-the interval, or never.
+Urgent guards depend on time alone: the transition fires at its due time, inside its interval
+(a transition with no guard is urgent and fires as soon as its interval opens). The others
+(isobath, near side, sensor lost, shallow) are the environment's choice: they may become true
+anywhere inside the interval, or never; the supervisor runs them only with an unbounded upper
+end (``[a, w[``), since it cannot force the sea to show an isobath.
 
 >>> IsobathCrossing(1.5, "deeper", 0.1, 3).to_dict()
 {'kind': 'isobath', 'depth': 1.5, 'going': 'deeper', 'hysteresis': 0.1, 'confirm': 3}
@@ -32,7 +40,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional, Union
 
-__all__ = ["AfterElapsed", "AfterMeasured", "NearSide", "IsobathCrossing", "Timeout", "Guard",
+__all__ = ["AfterElapsed", "AfterMeasured", "NearSide", "IsobathCrossing", "Timeout",
+           "SensorLost", "Shallow", "MissionTime", "Guard", "FAULTS",
            "Steer", "Finish", "SafeAbort", "Action", "guard_from_dict", "action_from_dict",
            "measure_name"]
 
@@ -106,7 +115,44 @@ class Timeout:
         return {"kind": self.kind, "seconds": self.seconds}
 
 
-Guard = Union[AfterElapsed, AfterMeasured, NearSide, IsobathCrossing, Timeout]
+@dataclass(frozen=True)
+class SensorLost:
+    sensor: str  # echosounder | compass
+    seconds: float
+    kind = "sensor_lost"
+    urgent = False
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "sensor": self.sensor, "seconds": self.seconds}
+
+
+@dataclass(frozen=True)
+class Shallow:
+    depth: float
+    confirm: int
+    kind = "shallow"
+    urgent = False
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "depth": self.depth, "confirm": self.confirm}
+
+
+@dataclass(frozen=True)
+class MissionTime:
+    seconds: float
+    kind = "mission_time"
+    urgent = True
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "seconds": self.seconds}
+
+
+Guard = Union[AfterElapsed, AfterMeasured, NearSide, IsobathCrossing, Timeout, SensorLost,
+              Shallow, MissionTime]
+
+#: The abort reasons a fault transition stands for (``NetTransition.fault``), besides
+#: ``timeout``.
+FAULTS = ("echosounder_lost", "compass_lost", "shallow", "max_duration")
 
 
 def guard_from_dict(d: dict) -> Guard:
@@ -124,6 +170,14 @@ def guard_from_dict(d: dict) -> Guard:
                        int(d["confirm"]))
         if kind == "timeout":
             return Timeout(float(d["seconds"]))
+        if kind == "sensor_lost":
+            if d["sensor"] not in ("echosounder", "compass"):
+                raise ValueError(f"unknown sensor {d['sensor']!r}")
+            return SensorLost(str(d["sensor"]), float(d["seconds"]))
+        if kind == "shallow":
+            return Shallow(float(d["depth"]), int(d["confirm"]))
+        if kind == "mission_time":
+            return MissionTime(float(d["seconds"]))
     except (KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"malformed {kind} guard: {exc}") from None
     raise ValueError(f"unknown guard kind {kind!r}")

@@ -41,20 +41,24 @@ validation reports as a deadlock before ``done``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Optional
 
-from reasoning.mission import Crosses, Elapsed, ElapsedAs, Mission
+from reasoning.mission import Crosses, Elapsed, ElapsedAs, Mission, Safety
 from reasoning.plan import Plan, PlanStep
 
 from .guards import (Action, AfterElapsed, AfterMeasured, Finish, Guard, IsobathCrossing,
-                     NearSide, SafeAbort, Steer, Timeout, action_from_dict, guard_from_dict,
-                     measure_name)
+                     MissionTime, NearSide, SafeAbort, SensorLost, Shallow, Steer, Timeout,
+                     action_from_dict, guard_from_dict, measure_name)
 from .ptnet import PtNet
 
-__all__ = ["NetPlace", "NetTransition", "MissionNet", "build_mission_net", "MIN_EXPECTED"]
+__all__ = ["NetPlace", "NetTransition", "MissionNet", "build_mission_net", "MIN_EXPECTED",
+           "AUX_ROLES"]
 
 MIN_EXPECTED = 1.0  # seconds: the least expected duration a step is given (zero-length steps)
+#: Roles of the places that hold clocks rather than the vehicle's step.
+AUX_ROLES = frozenset({"clock", "late", "endurance", "overdue"})
 
 
 @dataclass(frozen=True)
@@ -84,15 +88,20 @@ class NetTransition:
     interval: tuple[float, float]
     guard: Optional[Guard]
     action: Optional[Action]
-    role: str  # arm | arrive | timeout
+    role: str  # arm | arrive | timeout | fault | clock
     step: int
+    fault: Optional[str] = None  # the abort reason of a fault transition (guards.FAULTS)
 
     def to_dict(self) -> dict:
-        return {"id": self.id, "inputs": dict(self.inputs), "outputs": dict(self.outputs),
-                "interval": [self.interval[0], self.interval[1]],
-                "guard": None if self.guard is None else self.guard.to_dict(),
-                "action": None if self.action is None else self.action.to_dict(),
-                "role": self.role, "step": self.step}
+        d = {"id": self.id, "inputs": dict(self.inputs), "outputs": dict(self.outputs),
+             "interval": [self.interval[0],
+                          None if math.isinf(self.interval[1]) else self.interval[1]],
+             "guard": None if self.guard is None else self.guard.to_dict(),
+             "action": None if self.action is None else self.action.to_dict(),
+             "role": self.role, "step": self.step}
+        if self.fault is not None:
+            d["fault"] = self.fault
+        return d
 
 
 @dataclass
@@ -120,6 +129,7 @@ class MissionNet:
     query: str = ""
     goal: str = "done"
     abort: str = "abort"
+    safety: dict = field(default_factory=dict)  # sensor_timeout, min_depth, max_duration
 
     # --- structure ----------------------------------------------------------------------
     def add_place(self, place: NetPlace) -> None:
@@ -154,14 +164,15 @@ class MissionNet:
                 "initial_action": None if self.initial_action is None
                 else self.initial_action.to_dict(),
                 "goal": self.goal, "abort": self.abort,
-                "forbidden": sorted(self.forbidden), "variables": sorted(self.variables)}
+                "forbidden": sorted(self.forbidden), "variables": sorted(self.variables),
+                "safety": dict(self.safety)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "MissionNet":
         """The net back from :meth:`to_dict` (journals keep the net they ran)."""
         m = cls(d["name"], query=d.get("query", ""), goal=d.get("goal", "done"),
                 abort=d.get("abort", "abort"), forbidden=set(d.get("forbidden", ())),
-                variables=set(d.get("variables", ())))
+                variables=set(d.get("variables", ())), safety=dict(d.get("safety") or {}))
         if d.get("initial_action"):
             m.initial_action = action_from_dict(d["initial_action"])
         for p in d["places"]:
@@ -170,11 +181,12 @@ class MissionNet:
                                  p.get("cycle")))
         for t in d["transitions"]:
             lo, hi = t["interval"]
+            hi = math.inf if hi is None else hi
             m.add_transition(NetTransition(
                 t["id"], dict(t["inputs"]), dict(t["outputs"]), (float(lo), float(hi)),
                 None if t.get("guard") is None else guard_from_dict(t["guard"]),
                 None if t.get("action") is None else action_from_dict(t["action"]),
-                t.get("role", "arrive"), int(t.get("step", 0))))
+                t.get("role", "arrive"), int(t.get("step", 0)), t.get("fault")))
         return m
 
     def to_ptnet(self) -> PtNet:
@@ -182,6 +194,7 @@ class MissionNet:
         net = PtNet(self.name, self.name, annotations={
             "gozone_net": 1, "query": self.query, "goal": self.goal, "abort": self.abort,
             "forbidden": sorted(self.forbidden), "variables": sorted(self.variables),
+            "safety": dict(self.safety),
             "initial_action": None if self.initial_action is None
             else self.initial_action.to_dict()})
         for p in self.places.values():
@@ -191,7 +204,8 @@ class MissionNet:
         for t in self.transitions.values():
             d = t.to_dict()
             net.add_transition(t.id, annotations={k: d[k] for k in
-                                                  ("interval", "guard", "action", "role", "step")})
+                                                  ("interval", "guard", "action", "role", "step",
+                                                   "fault") if k in d})
             for p, w in t.inputs.items():
                 net.add_arc(p, t.id, w)
             for p, w in t.outputs.items():
@@ -212,7 +226,7 @@ class MissionNet:
             raise ValueError("not a Go-Zone mission net (no gozone annotations)")
         m = cls(net.id, query=a.get("query", ""), goal=a.get("goal", "done"),
                 abort=a.get("abort", "abort"), forbidden=set(a.get("forbidden", ())),
-                variables=set(a.get("variables", ())))
+                variables=set(a.get("variables", ())), safety=dict(a.get("safety") or {}))
         if a.get("initial_action"):
             m.initial_action = action_from_dict(a["initial_action"])
         for p in net.places.values():
@@ -224,10 +238,12 @@ class MissionNet:
             ta = t.annotations
             guard = None if ta.get("guard") is None else guard_from_dict(ta["guard"])
             action = None if ta.get("action") is None else action_from_dict(ta["action"])
-            lo, hi = ta.get("interval", [0.0, float("inf")])
+            lo, hi = ta.get("interval", [0.0, None])
+            hi = math.inf if hi is None else hi
             m.add_transition(NetTransition(t.id, net.inputs(t.id), net.outputs(t.id),
                                            (float(lo), float(hi)), guard, action,
-                                           ta.get("role", "arrive"), int(ta.get("step", 0))))
+                                           ta.get("role", "arrive"), int(ta.get("step", 0)),
+                                           ta.get("fault")))
         return m
 
     def __repr__(self) -> str:
@@ -251,7 +267,9 @@ def _expected(step: PlanStep, plan: Plan) -> float:
 def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
                       speed: Optional[float] = None, hysteresis: Optional[float] = None,
                       confirm: Optional[int] = None,
-                      timeout_factor: Optional[float] = None) -> MissionNet:
+                      timeout_factor: Optional[float] = None,
+                      safety: Optional[Safety] = None,
+                      sensors: tuple = ("echosounder", "compass")) -> MissionNet:
     """Build the mission net of ``plan``.
 
     Parameters
@@ -259,8 +277,12 @@ def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
     plan : Plan
         A plan from :meth:`reasoning.Reasoner.query`, or a hand-made one.
     mission : Mission, optional
-        Gives the speed, the isobath detection settings and the timeout factor; the keyword
-        arguments override it (and stand in for it when there is none).
+        Gives the speed, the isobath detection settings, the timeout factor and the
+        ``safety:`` block; the keyword arguments override it (and stand in for it when there
+        is none; ``safety`` then defaults to :class:`~reasoning.mission.Safety`'s defaults).
+    sensors : tuple of str
+        The sensors whose loss is a fault in the net (``echosounder``, ``compass``): a
+        supervisor may watch fewer of them, never more.
 
     Returns
     -------
@@ -283,8 +305,13 @@ def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
     confirm = confirm if confirm is not None else (mission.detection.confirm if mission else 3)
     factor = timeout_factor if timeout_factor is not None else (
         mission.timeout_factor if mission else 3.0)
+    if safety is None:
+        safety = mission.safety if mission is not None else Safety()
+    for sensor in sensors:
+        if sensor not in ("echosounder", "compass"):
+            raise ValueError(f"unknown sensor {sensor!r} (echosounder, compass)")
     name = (mission.name if mission else "mission") + "_net"
-    net = MissionNet(name, query=plan.query)
+    net = MissionNet(name, query=plan.query, safety=safety.to_dict())
     steps = plan.steps
     width = len(str(len(steps)))
     avoid = set(plan.avoid)
@@ -354,10 +381,10 @@ def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
             else:  # read before it is set: validation reports it; any time may do
                 interval = (0.0, t_out)
         else:
-            interval = (0.0, t_out)
+            interval = (0.0, math.inf)
             near = NearSide(u.depth, u.going, hysteresis, confirm)
             net.add_transition(NetTransition(f"arm_{num(i)}", {base + "_arming": 1}, {base: 1},
-                                             (0.0, t_out), near, None, "arm", i))
+                                             (0.0, math.inf), near, None, "arm", i))
             net.add_transition(NetTransition(f"timeout_{num(i)}_arming", {base + "_arming": 1},
                                              {"abort": 1}, (t_out, t_out), Timeout(t_out),
                                              SafeAbort(), "timeout", i))
@@ -372,6 +399,25 @@ def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
                 hi = t_out
             measured_bounds[key] = (lo, min(hi, t_out))
 
+        for place in ([base + "_arming", base] if isinstance(u, Crosses) else [base]):
+            _add_faults(net, place, i, safety, sensors, confirm)
+
     first = steps[0]
     net.initial_action = Steer(first.heading, speed)
     return net
+
+
+def _add_faults(net: MissionNet, place: str, step: int, safety: Safety, sensors: tuple,
+                confirm: int) -> None:
+    """The fault exits of one step place: each leads to ``abort`` with the safe action."""
+    faults: list[tuple[str, Guard]] = [
+        (f"{s}_lost", SensorLost(s, safety.sensor_timeout)) for s in sensors]
+    faults.append(("shallow", Shallow(safety.min_depth, confirm)))
+    if safety.max_duration is not None:
+        faults.append(("max_duration", MissionTime(safety.max_duration)))
+    tag = net.places[place]
+    head = f"fault_{place.split('_', 1)[0][1:]}" + ("_arming" if tag.role == "arming" else "")
+    for kind, guard in faults:
+        net.add_transition(NetTransition(f"{head}_{kind}", {place: 1}, {"abort": 1},
+                                         (0.0, math.inf), guard, SafeAbort(), "fault", step,
+                                         kind))

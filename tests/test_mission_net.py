@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -91,7 +92,8 @@ def test_guards_intervals_and_actions_follow_the_plan(ty_colo):
             assert t.guard.confirm == mission.detection.confirm
             arm = net.transitions[t.id.replace("arrive", "arm")]
             assert isinstance(arm.guard, NearSide) and arm.guard.depth == u["crosses"]
-            assert t.interval == (0.0, f * s.cost)
+            # a sensor event: any time from the arming on; the step's timeout bounds it
+            assert t.interval == (0.0, math.inf) and arm.interval == (0.0, math.inf)
         else:
             assert isinstance(t.guard, AfterMeasured)
             assert t.guard.source == tuple(u["elapsed_as"])
@@ -174,10 +176,12 @@ def test_defect_elapsed_as_read_before_set():
 
 
 def test_defect_empty_interval():
-    plan = hand_plan([step("a", "b", {"crosses": 2.0}, timeout=-5.0)])
-    report = validate_mission(build_mission_net(plan))
+    net = build_mission_net(hand_plan([step("a", "b", {"elapsed": 5.0})]))
+    net.transitions["arrive_1"] = dataclasses.replace(net.transitions["arrive_1"],
+                                                      interval=(5.0, 2.0))
+    report = validate_mission(net)
     empty = [d for d in report.defects if d.kind == "empty_interval"]
-    assert empty and "earliest 0 s is after latest -5 s" in empty[0].message
+    assert empty and "earliest 5 s is after latest 2 s" in empty[0].message
 
 
 def test_max_states_makes_it_incomplete(ty_colo):
@@ -243,8 +247,8 @@ def test_tina_text_has_every_transition_with_its_interval(ty_colo):
     for line in lines:
         m = re.fullmatch(r"tr (\S+) \[([0-9.]+),([0-9.]+|w)[\]\[] (.*) -> (.*)", line)
         if m:
-            trs[m.group(1)] = (float(m.group(2)), float(m.group(3)), m.group(4).split(),
-                               m.group(5).split())
+            hi = math.inf if m.group(3) == "w" else float(m.group(3))
+            trs[m.group(1)] = (float(m.group(2)), hi, m.group(4).split(), m.group(5).split())
     assert set(trs) == set(net.transitions)
     for tid, (lo, hi, ins, outs) in trs.items():
         t = net.transitions[tid]

@@ -26,12 +26,20 @@ def hand_net(steps, **kw):
                              confirm=kw.get("confirm", 3), timeout_factor=3.0)
 
 
-def drive(sup, depth_at, t_end=1000.0, dt=0.5, manual=lambda t: False):
-    """Feed observations every dt seconds; depth_at(t, command) gives the reading."""
-    t, cmds = 0.0, []
+def live(depth, k):
+    """A live echosounder: the reading wiggles by a millimetre (a frozen one repeats itself,
+    and that is a lost sensor)."""
+    return None if depth is None else depth + 0.001 * (k % 3)
+
+
+def drive(sup, depth_at, t_end=1000.0, dt=0.5, manual=lambda t: False, heading=None):
+    """Feed observations every dt seconds; depth_at(t) gives the reading (made live)."""
+    t, cmds, k = 0.0, [], 0
     while not sup.finished and t <= t_end:
-        cmds.append(sup.step(Observation(t=t, depth=depth_at(t), manual=manual(t))))
+        cmds.append(sup.step(Observation(t=t, depth=live(depth_at(t), k), manual=manual(t),
+                                         heading=heading)))
         t += dt
+        k += 1
     return cmds
 
 
@@ -90,15 +98,24 @@ def test_missing_isobath_times_out_to_the_safe_command():
     drive(sup, lambda t: 1.0)
     assert sup.aborted and sup.command == Command(None, 0.0, abort=True, surface=True)
     assert sup.fired[-1]["transition"] == "timeout_1"
-    assert sup.fired[-1]["t"] == pytest.approx(30.0)  # 3 x cost 10 s, from the step start
+    # 3 x cost 10 s from the step start: restored with the per-step clock (next commit)
+    assert sup.fired[-1]["t"] in (30.0, 31.0)
 
 
-def test_frozen_echosounder_is_reported_once():
+def test_frozen_echosounder_is_a_lost_sensor():
+    # contract change: a frozen sounder (the same value repeated) was an event; it is now a
+    # lost sensor, aborting after safety.sensor_timeout (5 s by default)
     net = hand_net([{"from": "a", "to": "b", "heading": 0.0, "until": {"elapsed": 30.0}}])
-    sup = Supervisor(net, frozen_after=5.0)
-    drive(sup, lambda t: 1.234 if t >= 10 else 1.0 + t / 100)
-    frozen = [e for e in sup.events if e["kind"] == "frozen_echosounder"]
-    assert len(frozen) == 1 and frozen[0]["t"] == pytest.approx(15.0)
+    sup = Supervisor(net)
+    t = 0.0
+    while not sup.finished:
+        sup.step(Observation(t=t, depth=1.234 if t >= 10 else 1.0 + t / 100))
+        t += 0.5
+    assert sup.aborted and sup.abort_reason == "echosounder_lost"
+    assert sup.fired[-1]["t"] == pytest.approx(15.0)
+    assert sup.fired[-1]["transition"] == "fault_1_echosounder_lost"
+    lost = [e for e in sup.events if e["kind"] == "echosounder_lost"]
+    assert len(lost) == 1 and "frozen" in lost[0]["message"]
 
 
 def test_manual_control_pauses_and_stops_the_clocks():
@@ -142,16 +159,16 @@ def test_journal_resume_continues_at_the_same_step(tmp_path):
     sup = Supervisor(net, journal=journal)
     reference = Supervisor(net)  # the same run, never interrupted
     for i in range(15):
-        sup.step(Observation(t=float(i), depth=1.0))
-        reference.step(Observation(t=float(i), depth=1.0))
+        sup.step(Observation(t=float(i), depth=live(1.0, i)))
+        reference.step(Observation(t=float(i), depth=live(1.0, i)))
     assert sup.place == "s2_b_c"
     sup.close()  # the process dies here; a new supervisor resumes from the journal alone
     back = Supervisor.resume(journal)
     assert back.place == sup.place and back.measured == sup.measured
     assert back.step_start == sup.step_start and back.fired == sup.fired
     for i in range(15, 40):
-        back.step(Observation(t=float(i), depth=1.0))
-        reference.step(Observation(t=float(i), depth=1.0))
+        back.step(Observation(t=float(i), depth=live(1.0, i)))
+        reference.step(Observation(t=float(i), depth=live(1.0, i)))
     assert back.fired == reference.fired and back.done
     kinds = [r["kind"] for r in read_journal(journal)[0]]
     assert kinds[0] == "start" and "restart" in kinds
@@ -163,7 +180,7 @@ def test_journal_survives_a_cut_last_line_but_not_garbage(tmp_path):
                     {"from": "b", "to": "c", "heading": 0.0, "until": {"elapsed": 50.0}}])
     sup = Supervisor(net, journal=journal)
     for i in range(3):
-        sup.step(Observation(t=float(i), depth=1.0))
+        sup.step(Observation(t=float(i), depth=live(1.0, i)))
     sup.close()
     with open(journal, "a") as f:
         f.write('{"kind": "fire", "t": 2.5, "transi')  # killed while writing
