@@ -1,4 +1,5 @@
-"""``gozone`` subcommands of this topic; registered by :func:`gozone_runtime.cli.build_parser`.
+"""``gozone campaign`` and ``gozone identify``; registered by
+:func:`gozone_runtime.cli.build_parser`.
 
 Each command is a function ``cmd_NAME(args, out) -> int`` (exit code) and may raise
 :class:`gozone_runtime.cli.UsageError` for bad input (exit 2).
@@ -6,6 +7,267 @@ Each command is a function ``cmd_NAME(args, out) -> int`` (exit code) and may ra
 
 from __future__ import annotations
 
+import argparse
+import math
+import sys
+
+
+def _range_type(name: str, lo: float = 0.0, hi=None):
+    def parse(text: str):
+        from .campaign import parse_range
+        try:
+            return parse_range(text, name, lo, hi)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    return parse
+
+
+def _models(text: str) -> tuple:
+    names = tuple(n for n in text.replace(":", ",").split(",") if n)
+    bad = [n for n in names if n not in ("kinematic", "folaga")]
+    if not names or bad:
+        raise argparse.ArgumentTypeError(f"expected kinematic, folaga or kinematic,folaga, "
+                                         f"got {text!r}")
+    return names
+
+
+def _fault(text: str):
+    from .campaign import parse_fault_range
+    try:
+        return parse_fault_range(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
 
 def register(sub) -> None:
-    """Add this module's subcommands to the ``gozone`` parser's subparsers ``sub``."""
+    """Add ``campaign`` and ``identify`` to the ``gozone`` parser's subparsers ``sub``."""
+    from .cli import _positive_int
+    from .executor import add_executor_options
+
+    c = sub.add_parser("campaign", help="fly a mission many times under drawn conditions",
+                       description="Fly MISSION's plan for QUERY --runs times, each run under "
+                       "conditions drawn from the ranges given (A:B, or one value), and report "
+                       "the success probability with its 95%% Wilson interval, the statuses "
+                       "and their causes, the duration quantiles and the arrival spread.")
+    c.add_argument("mission", metavar="MISSION")
+    c.add_argument("query", metavar="QUERY")
+    c.add_argument("--runs", type=_positive_int, required=True, metavar="N")
+    c.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    c.add_argument("--bathymetry", metavar="F", help="bathymetry (default: the mission's)")
+    c.add_argument("--noise", type=_range_type("--noise"), default=(0.02, 0.02),
+                   metavar="A:B", help="echosounder noise, metres (default 0.02)")
+    c.add_argument("--dropout", type=_range_type("--dropout", hi=1.0), default=(0.0, 0.0),
+                   metavar="A:B", help="probability of a missing reading")
+    c.add_argument("--spikes", type=_range_type("--spikes", hi=1.0), default=(0.0, 0.0),
+                   metavar="A:B", help="probability of a spike reading")
+    c.add_argument("--current-speed", type=_range_type("--current-speed"), default=(0.0, 0.0),
+                   metavar="A:B", help="current speed, m/s")
+    c.add_argument("--current-dir", type=_range_type("--current-dir", hi=360.0),
+                   default=(0.0, 360.0), metavar="A:B",
+                   help="direction the current flows to, degrees (default 0:360)")
+    c.add_argument("--offset", type=_range_type("--offset"), default=(0.0, 0.0), metavar="A:B",
+                   help="start this many metres from the start zone, in a uniform bearing")
+    c.add_argument("--model", type=_models, default=("kinematic",),
+                   metavar="kinematic|folaga|kinematic,folaga",
+                   help="vehicle model, drawn among those listed (default kinematic)")
+    c.add_argument("--params", metavar="F.yaml",
+                   help="the Folaga's parameters (from gozone identify) for --model folaga")
+    c.add_argument("--fault", type=_fault, action="append", default=[],
+                   metavar="KIND@T[+D]", help="inject a fault with T (and D) drawn from "
+                   "ranges A:B, e.g. echosounder@100:300+20; repeatable")
+    add_executor_options(c)
+    c.add_argument("-o", "--output", metavar="RESULTS.csv",
+                   help="one row per run (Parquet when the name ends .parquet)")
+    c.add_argument("--plot", metavar="F.png",
+                   help="draw the outcomes and the tracks of the failed runs")
+    c.add_argument("--json", action="store_true", help="print the campaign JSON")
+    c.set_defaults(run=cmd_campaign)
+
+    c = sub.add_parser("identify", help="fit the Folaga model's parameters to a log",
+                       description="Fit p1, p2, p5 and p6 of the Folaga model (the report's "
+                       "equation 3.6) to a CSV log (gozone simulate --log) or a ROS1 bag of "
+                       "the Folaga's topics, following the report's protocol (3.7 to 3.11).")
+    c.add_argument("log", metavar="LOG", help="a CSV log or a ROS1 .bag")
+    c.add_argument("--model", choices=["folaga"], default="folaga")
+    c.add_argument("-o", "--output", metavar="PARAMS.yaml", help="write the parameter file")
+    c.add_argument("--json", action="store_true", help="print the fit JSON")
+    c.set_defaults(run=cmd_identify)
+
+
+def load_params(path):
+    """The Folaga parameters of ``path`` (for ``--params``), as a UsageError when bad."""
+    from vehicles.folaga_model import load_params as _load
+    return _load(path)
+
+
+def _setup(args, out):
+    """(mission, plan, Setup) or None after printing why the mission cannot fly."""
+    from .campaign import Setup
+    from .cli import _bathymetry, _validated_net
+
+    params = None
+    if args.params:
+        if "folaga" not in args.model:
+            from .cli import UsageError
+            raise UsageError("--params is for --model folaga")
+        params = load_params(args.params)
+    found = _validated_net(args, out)
+    if found is None:
+        return None
+    mission, plan, net = found
+    bathy = _bathymetry(args, mission)
+    z = mission.zones[plan.start]
+    return mission, plan, Setup(net=net, start=(z.east, z.north), bathymetry=bathy,
+                                params=params)
+
+
+def _check_faults(spec) -> None:
+    from .cli import UsageError
+    from .simulate import SimOptions
+
+    if not spec.faults:
+        return
+    try:
+        from vehicles.faults import parse_fault
+    except ImportError:
+        raise UsageError("--fault: this version of gozone has no fault injection") from None
+    if "faults" not in {f.name for f in __import__("dataclasses").fields(SimOptions)}:
+        raise UsageError("--fault: this version of gozone's simulator takes no faults")
+    for f in spec.faults:  # the extremes parse, so every draw does
+        for u in (0.0, 0.999999):
+            try:
+                parse_fault(f.text(u, u))
+            except ValueError as exc:
+                raise UsageError(f"--fault {f}: {exc}") from None
+
+
+def cmd_campaign(args, out) -> int:
+    import time
+
+    from .campaign import CampaignSpec, progress_bar, run_campaign, summarize, write_rows
+    from .cli import EXIT_NEGATIVE, EXIT_OK, UsageError
+    from .executor import open_executor_from_args
+
+    spec = CampaignSpec(noise=args.noise, dropout=args.dropout, spikes=args.spikes,
+                        current_speed=args.current_speed, current_dir=args.current_dir,
+                        offset=args.offset, models=args.model, faults=tuple(args.fault))
+    _check_faults(spec)
+    found = _setup(args, out)
+    if found is None:
+        return EXIT_NEGATIVE
+    mission, plan, setup = found
+    if args.output:
+        try:
+            open(args.output, "a").close()
+        except OSError as exc:
+            raise UsageError(f"{args.output}: cannot write: {exc.strerror or exc}") from None
+        if args.output.lower().endswith(".parquet"):
+            try:
+                import pyarrow  # noqa: F401
+            except ImportError:
+                raise UsageError(f"{args.output}: writing Parquet needs pyarrow (pip install "
+                                 f"pyarrow), or name a .csv file") from None
+    show = None
+    if not args.json and sys.stderr.isatty():
+        show = progress_bar(sys.stderr)
+    started = time.monotonic()
+    with open_executor_from_args(args) as ex:
+        workers = ex.workers
+        where = ex.address if not ex.local else "local"
+        rows = run_campaign(setup, spec, args.runs, args.seed, ex, progress=show)
+    wall = time.monotonic() - started
+    summary = summarize(rows)
+    doc = {"status": "ok", "mission": mission.name, "query": args.query, "seed": args.seed,
+           "conditions": spec.to_dict(), "workers": workers, "scheduler": where,
+           "wall_time": wall, **summary}
+    extra = []
+    if args.output:
+        try:
+            write_rows(args.output, rows)
+        except OSError as exc:
+            raise UsageError(f"{args.output}: cannot write: {exc.strerror or exc}") from None
+        doc["output"] = args.output
+        extra.append(f"rows: {args.output}")
+    if args.plot:
+        from .campaign_plot import plot_campaign
+        try:
+            plot_campaign(args.plot, mission, setup, rows, summary)
+        except OSError as exc:
+            raise UsageError(f"{args.plot}: cannot write the plot: {exc.strerror or exc}") \
+                from None
+        doc["plot"] = args.plot
+        extra.append(f"plot: {args.plot}")
+    if args.json:
+        out.json(doc)
+    else:
+        for line in campaign_text(doc):
+            out.text(line)
+        for line in extra:
+            out.text(line)
+    return EXIT_OK
+
+
+def _pct(p) -> str:
+    return f"{100 * p:.1f} %"
+
+
+def campaign_text(doc: dict) -> list:
+    """The campaign's answer for people, from its JSON document."""
+    lines = []
+    n = doc["runs"]
+    rate = n / doc["wall_time"] if doc["wall_time"] > 0 else math.inf
+    lines.append(f"campaign {doc['mission']}: {n} runs of {doc['query']!r}, seed {doc['seed']}, "
+                 f"{doc['workers']} workers ({doc['scheduler']}), {doc['wall_time']:.1f} s "
+                 f"wall ({rate:.0f} runs/s)")
+    s = doc["success"]
+    lo, hi = s["interval"]
+    lines.append(f"success: {s['count']}/{n} = {_pct(s['probability'])} "
+                 f"(95% Wilson interval {_pct(lo)} to {_pct(hi)})")
+    parts = []
+    for status, count in sorted(doc["statuses"].items(), key=lambda kv: (kv[0] != "done",
+                                                                         -kv[1])):
+        causes = doc["causes"].get(status)
+        why = ""
+        if causes:
+            why = " (" + ", ".join(f"{c}: {k}" for c, k in sorted(causes.items(),
+                                                                   key=lambda kv: -kv[1])) + ")"
+        parts.append(f"{status} {count}{why}")
+    lines.append("status: " + "; ".join(parts))
+    for key, label in (("done", "duration of the missions done, s"),):
+        q = doc["duration"][key]
+        if q:
+            lines.append(f"{label}: min {q['min']:.1f}, 5% {q['p05']:.1f}, median "
+                         f"{q['median']:.1f}, 95% {q['p95']:.1f}, max {q['max']:.1f}")
+    if doc["spread"]:
+        lines.append("arrival spread per zone (last arrival of each run around their mean; "
+                     "last lap over lap):")
+        lines.append(f"  {'zone':<10} {'runs':>5} {'rms m':>7} {'95% m':>7} {'lap m':>7}")
+        for zone, d in doc["spread"].items():
+            lap = "-" if d["lap_spread_median"] is None else f"{d['lap_spread_median']:.1f}"
+            lines.append(f"  {zone:<10} {d['runs']:>5} {d['rms']:>7.1f} {d['p95']:>7.1f} "
+                         f"{lap:>7}")
+    return lines
+
+
+def cmd_identify(args, out) -> int:
+    from .cli import EXIT_OK, UsageError
+    from vehicles.identify import identify, read_log
+    from vehicles.folaga_model import save_params
+
+    data = read_log(args.log)
+    fit = identify(data)
+    doc = {"status": "ok", "log": args.log, "model": args.model, **fit.to_dict()}
+    if args.output:
+        try:
+            save_params(args.output, fit.params, source=args.log, fit=fit.to_dict())
+        except OSError as exc:
+            raise UsageError(f"{args.output}: cannot write: {exc.strerror or exc}") from None
+        doc["output"] = args.output
+    if args.json:
+        out.json(doc)
+    else:
+        for line in fit.text():
+            out.text(line)
+        if args.output:
+            out.text(f"parameters: {args.output}")
+    return EXIT_OK

@@ -61,7 +61,8 @@ from vehicles.protocol import Command
 from vehicles.sim import FOLAGA, Seabed, SimVehicle, VehicleProfile
 
 __all__ = ["sawtooth", "HeadingEKF", "HeadingPD", "FolagaParams", "FolagaModel", "FolagaSim",
-           "FOLAGA_PARAMS"]
+           "FOLAGA_PARAMS", "ParamsError", "ParameterFile", "read_parameter_file", "load_params",
+           "save_params"]
 
 _RAD = math.pi / 180.0
 _DEG = 180.0 / math.pi
@@ -553,3 +554,142 @@ class FolagaSim(SimVehicle):
         self._x += (v * math.sin(a) + self._ce) * dt
         self._y += (v * math.cos(a) + self._cn) * dt
         self._tick()
+
+
+# --- parameter files ------------------------------------------------------------------------
+class ParamsError(ValueError):
+    """A parameter file that cannot be used; its ``str`` is ``FILE:LINE: what is wrong``."""
+
+
+@dataclass(frozen=True)
+class ParameterFile:
+    """What a Folaga parameter file holds: the model's coefficients and, when given, the
+    heading PD gains (``controller: {kp, kd}``) for the adapter's controller."""
+
+    params: FolagaParams
+    pd: Optional[HeadingPD] = None
+    source: str = ""
+
+
+def read_parameter_file(path) -> ParameterFile:
+    """Read a parameter file (YAML, written by ``gozone identify`` or by hand)::
+
+        model: folaga
+        params: {p1: 0.2, p2: 0.2, p5: 0.0609, p6: 2.0}   # any left out keep their defaults
+        controller: {kp: 0.08, kd: 0.25}                   # optional
+
+    Raises
+    ------
+    ParamsError
+        Unreadable, not YAML, another model, an unknown key, a value not > 0.
+    """
+    import yaml
+
+    try:
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+    except OSError as exc:
+        raise ParamsError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
+        raise ParamsError(f"{where}: not YAML: {getattr(exc, 'problem', exc)}") from None
+
+    def line_of(*keys) -> str:
+        node = root
+        for key in keys:
+            if not isinstance(node, yaml.MappingNode):
+                break
+            for k, v in node.value:
+                if k.value == key:
+                    node = v if key != keys[-1] else k
+                    break
+        return f"{path}:{node.start_mark.line + 1}" if node is not None else str(path)
+
+    if not isinstance(doc, dict):
+        raise ParamsError(f"{path}:1: expected a mapping with params: {{p1, p2, p5, p6}}")
+    unknown = set(doc) - {"model", "format", "params", "controller", "fit", "source"}
+    if unknown:
+        key = sorted(unknown)[0]
+        raise ParamsError(f"{line_of(key)}: unknown key {key!r} (expected model, params, "
+                          f"controller)")
+    if doc.get("model", "folaga") != "folaga":
+        raise ParamsError(f"{line_of('model')}: parameters of model {doc['model']!r}, not "
+                          f"folaga")
+
+    def numbers(section, allowed):
+        sub = doc.get(section) or {}
+        if not isinstance(sub, dict):
+            raise ParamsError(f"{line_of(section)}: {section} must be a mapping")
+        out = {}
+        for k, v in sub.items():
+            if k not in allowed:
+                raise ParamsError(f"{line_of(section, k)}: unknown {section} {k!r} "
+                                  f"(expected {', '.join(allowed)})")
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ParamsError(f"{line_of(section, k)}: {k} must be a number, not {v!r}")
+            out[k] = float(v)
+        return out
+
+    p = numbers("params", ("p1", "p2", "p5", "p6"))
+    gains = numbers("controller", ("kp", "kd"))
+    try:
+        params = FolagaParams(**{**{k: getattr(FOLAGA_PARAMS, k) for k in
+                                    ("p1", "p2", "p5", "p6")}, **p})
+    except ValueError as exc:
+        bad = next((k for k in p if str(exc).startswith(k)), None)
+        raise ParamsError(f"{line_of('params', bad) if bad else path}: {exc}") from None
+    pd = None
+    if gains:
+        try:
+            default = HeadingPD()
+            pd = HeadingPD(kp=gains.get("kp", default.kp), kd=gains.get("kd", default.kd))
+        except ValueError as exc:
+            raise ParamsError(f"{line_of('controller')}: {exc}") from None
+    return ParameterFile(params, pd, str(path))
+
+
+def load_params(path) -> FolagaParams:
+    """The :class:`FolagaParams` of a parameter file (see :func:`read_parameter_file`)."""
+    return read_parameter_file(path).params
+
+
+def save_params(path, params: FolagaParams, *, pd: Optional[HeadingPD] = None,
+                source: Optional[str] = None, fit: Optional[dict] = None) -> None:
+    """Write ``params`` (and the PD gains, the log they came from, the fit's intervals) as a
+    parameter file that :func:`read_parameter_file` reads back.
+
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "folaga.yaml")
+    >>> save_params(path, FolagaParams(p1=0.3, p2=0.25, p5=0.05, p6=1.5))
+    >>> load_params(path)
+    FolagaParams(p1=0.3, p2=0.25, p5=0.05, p6=1.5)
+    """
+    import yaml
+
+    doc = {"model": "folaga", "format": 1,
+           "params": {k: float(getattr(params, k)) for k in ("p1", "p2", "p5", "p6")}}
+    if pd is not None:
+        doc["controller"] = {"kp": pd.kp, "kd": pd.kd}
+    if source is not None:
+        doc["source"] = str(source)
+    if fit is not None:
+        doc["fit"] = fit
+    head = ("# Folaga model parameters (eq. 3.6 of the report): dv/dt = p1 u0|u0| - p2 v|v|,\n"
+            "# dr/dt = p5 u1|u1| - p6 r|r|.  Used by gozone simulate --model folaga --params F.\n")
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(head + yaml.safe_dump(_plain(doc), sort_keys=False, default_flow_style=None))
+
+
+def _plain(x):
+    """``x`` with numpy scalars and tuples made plain for YAML."""
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if hasattr(x, "item") and not isinstance(x, (str, bytes)):
+        return x.item()
+    return x

@@ -1,0 +1,330 @@
+"""Where many independent runs go: a Dask cluster, local or remote (DESIGN section 11).
+
+::
+
+    from gozone_runtime.executor import open_executor
+
+    with open_executor(scheduler=None, workers=2) as ex:     # a local cluster of 2 processes
+        results = ex.map(fn, items)                          # [fn(x) for x in items], in order
+
+``open_executor(scheduler=None, workers=None)`` starts a local ``dask.distributed`` cluster of
+``workers`` processes (default: the machine's cores; one thread each, the dashboard off, bound
+to 127.0.0.1) and closes it on leaving the ``with`` block; ``scheduler="tcp://HOST:PORT"``
+connects to an existing cluster (started with ``dask scheduler`` and ``dask worker``) and leaves
+it running. Either way it first checks, with a small probe task and a timeout, that every
+worker imports this project at this project's version: a worker that cannot gives an
+:class:`ExecutorError` naming it, not a hang.
+
+:meth:`Executor.map` ships ``fn`` once to every worker (``fn`` may be a
+:func:`functools.partial` carrying large arguments: a mission net, a bathymetry), splits the
+items into batches (a few per worker, so that the scheduling overhead stays small next to the
+work) and returns the results in input order. A worker lost mid-map costs its batch a retry on
+another worker, not the map: Dask reschedules the batches a dead worker held (up to
+``distributed.scheduler.allowed-failures`` times for one batch). An exception raised by ``fn``
+is re-raised by ``map``, as it is.
+
+``fn`` must be importable on the workers by name (a module-level function of the project, or a
+partial of one): the workers unpickle it.
+
+:func:`add_executor_options` adds ``--scheduler ADDRESS | --workers K`` to a command's parser;
+:func:`open_executor_from_args` opens what they say.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import os
+import sys
+import warnings
+from contextlib import contextmanager
+from typing import Callable, Iterator, List, Optional, Sequence
+
+from reasoning.errors import GozoneError
+
+__all__ = ["Executor", "ExecutorError", "open_executor", "open_executor_from_args",
+           "add_executor_options", "batches", "project_version"]
+
+#: Seconds to wait for a scheduler, for workers and for the probe's answer.
+PROBE_TIMEOUT = 30.0
+
+
+class ExecutorError(GozoneError):
+    """The cluster cannot run the work: no scheduler there, no worker, or workers that lack
+    the project (exit 2 from the command line: the set-up is to be fixed, not the code)."""
+
+
+def project_version() -> str:
+    """This project's version, as a worker reports it to the probe.
+
+    >>> isinstance(project_version(), str)
+    True
+    """
+    try:
+        from importlib.metadata import version
+        return version("gozone")
+    except Exception:  # a bare checkout on PYTHONPATH: no distribution metadata
+        return "unknown"
+
+
+def _probe() -> dict:
+    """Run on a worker: proves that it imports the project (the runtime and the vehicles),
+    and says which version."""
+    import gozone_runtime.simulate  # noqa: F401  (the import is the check)
+    return {"version": project_version(), "python": "%d.%d" % sys.version_info[:2]}
+
+
+def _run_batch(fn: Callable, batch: Sequence) -> list:
+    """Run on a worker: ``fn`` over one batch."""
+    return [fn(item) for item in batch]
+
+
+def batches(n: int, workers: int, per_worker: int = 4, largest: int = 250) -> List[range]:
+    """Split ``range(n)`` into contiguous batches, about ``per_worker`` per worker (so that
+    a slow or lost batch leaves the others busy) and at most ``largest`` items each.
+
+    >>> [len(b) for b in batches(10, 2)]
+    [2, 2, 2, 2, 2]
+    >>> [len(b) for b in batches(1000, 2)]
+    [125, 125, 125, 125, 125, 125, 125, 125]
+    >>> batches(0, 4)
+    []
+    """
+    if n <= 0:
+        return []
+    count = max(1, min(n, max(1, workers) * per_worker))
+    size = min(largest, math.ceil(n / count))
+    return [range(i, min(n, i + size)) for i in range(0, n, size)]
+
+
+class Executor:
+    """A connected Dask client, with :meth:`map`. Made by :func:`open_executor`.
+
+    Attributes
+    ----------
+    address : str
+        The scheduler's address.
+    workers : int
+        How many worker processes answered the probe.
+    local : bool
+        Whether the cluster was started by :func:`open_executor` (and is closed with it).
+    """
+
+    def __init__(self, client, *, local: bool, workers: int):
+        self.client = client
+        self.local = local
+        self.workers = workers
+        self.address = client.scheduler.address
+
+    def __repr__(self) -> str:
+        kind = "local" if self.local else "remote"
+        return f"Executor({kind} {self.address}, {self.workers} workers)"
+
+    def map(self, fn: Callable, items: Sequence, *, batch_size: Optional[int] = None,
+            progress: Optional[Callable[[int, int], None]] = None) -> list:
+        """``[fn(x) for x in items]``, computed on the workers, in input order.
+
+        Parameters
+        ----------
+        fn : callable
+            Importable on the workers by name (or a partial of such a function).
+        items : sequence
+        batch_size : int, optional
+            Items per task (default: see :func:`batches`).
+        progress : callable, optional
+            Called as ``progress(done, total)`` (items) as batches complete.
+
+        Raises
+        ------
+        ExecutorError
+            A batch was lost more often than the scheduler allows (its workers kept dying).
+        Exception
+            Whatever ``fn`` raised, re-raised.
+        """
+        from distributed import as_completed
+        from distributed.scheduler import KilledWorker
+
+        items = list(items)
+        n = len(items)
+        if not n:
+            return []
+        if batch_size is None:
+            parts = batches(n, self.workers)
+        else:
+            parts = [range(i, min(n, i + batch_size)) for i in range(0, n, batch_size)]
+        # fn once per worker, not once per batch: it may carry a net and a bathymetry.
+        [shipped] = self.client.scatter([fn], broadcast=True, hash=False)
+        futures = {}
+        for part in parts:
+            f = self.client.submit(_run_batch, shipped, [items[i] for i in part], pure=False)
+            futures[f.key] = (part, f)
+        results: list = [None] * n
+        done = 0
+        if progress is not None:
+            progress(0, n)
+        try:
+            for future in as_completed([f for _, f in futures.values()], loop=self.client.loop):
+                part, _ = futures[future.key]
+                try:
+                    values = future.result()
+                except KilledWorker as exc:
+                    raise ExecutorError(f"a batch of runs was lost with its workers too many "
+                                        f"times ({exc}): the workers keep dying") from None
+                for i, value in zip(part, values):
+                    results[i] = value
+                done += len(part)
+                if progress is not None:
+                    progress(done, n)
+        finally:
+            for _, f in futures.values():
+                f.release()
+            shipped.release()
+        return results
+
+
+#: The project's top-level packages, each of which a worker must import.
+_PACKAGES = ("gozone_runtime", "vehicles", "petri", "reasoning")
+
+
+def _check_workers(client, timeout: float) -> int:
+    """Probe every worker; the number that answered. Raises ExecutorError."""
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except Exception:
+        raise ExecutorError(f"no dask worker joined the scheduler at {client.scheduler.address} "
+                            f"within {timeout:g} s: start some with `dask worker "
+                            f"{client.scheduler.address}`") from None
+    names = list(client.scheduler_info(n_workers=-1)["workers"])
+    mine = project_version()
+    # First ask each worker where it would import the project from, with a function every
+    # Python has: a task naming this project's own code would kill a worker that lacks it
+    # while unpickling (the worker dies, the probe would only time out).
+    from importlib.util import find_spec
+
+    def answers(fn, *args):
+        futures = {w: client.submit(fn, *args, workers=[w], allow_other_workers=False,
+                                    pure=False) for w in names}
+        try:
+            for w, f in futures.items():
+                try:
+                    yield w, f.result(timeout=timeout)
+                except TimeoutError:
+                    raise ExecutorError(f"dask worker {w} did not answer the probe within "
+                                        f"{timeout:g} s") from None
+                except ExecutorError:
+                    raise
+                except Exception as exc:
+                    raise ExecutorError(f"dask worker {w} failed the probe: "
+                                        f"{type(exc).__name__}: {exc}") from None
+        finally:
+            for f in futures.values():
+                f.release()
+
+    for package in _PACKAGES:
+        for w, spec in answers(find_spec, package):
+            if spec is None:
+                raise ExecutorError(
+                    f"dask worker {w} cannot import the gozone project (no module "
+                    f"{package!r}): install it on every worker node (pip install of this "
+                    f"repository, version {mine})")
+    for w, answer in answers(_probe):
+        if answer["version"] != mine:
+            raise ExecutorError(f"dask worker {w} runs gozone {answer['version']}, this is "
+                                f"gozone {mine}: install the same version on every worker")
+    return len(names)
+
+
+@contextmanager
+def open_executor(scheduler: Optional[str] = None, workers: Optional[int] = None, *,
+                  timeout: float = PROBE_TIMEOUT) -> Iterator[Executor]:
+    """An :class:`Executor` on a Dask cluster, for a ``with`` block.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        ``tcp://HOST:PORT`` of a running scheduler; default: start a local cluster.
+    workers : int, optional
+        Local worker processes (default: ``os.cpu_count()``); not with ``scheduler``.
+    timeout : float
+        Seconds to wait for the scheduler, the workers and the probe.
+
+    Raises
+    ------
+    ExecutorError
+        No scheduler at ``scheduler``, no worker, or a worker that cannot import the project.
+    ValueError
+        Both ``scheduler`` and ``workers``, or ``workers < 1``.
+    """
+    if scheduler is not None and workers is not None:
+        raise ValueError("give a scheduler or a number of local workers, not both")
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers must be at least 1, not {workers}")
+    import dask
+    from distributed import Client, LocalCluster
+
+    # Dask logs its start and stop at INFO and warns about closing comms: not for users.
+    for name in ("distributed", "distributed.worker", "distributed.scheduler",
+                 "distributed.nanny", "distributed.core", "distributed.comm",
+                 "distributed.client", "distributed.batched", "tornado"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    cluster = None
+    with dask.config.set({"distributed.worker.daemon": False,
+                          "distributed.admin.tick.limit": "1h",
+                          "distributed.scheduler.work-stealing": True}):
+        if scheduler is None:
+            k = workers or os.cpu_count() or 1
+            # With the dashboard off the scheduler still serves /health over HTTP, on 8787
+            # if free, else on a free port with a warning: the port is not for users.
+            warnings.filterwarnings("ignore", message=r"Port \d+ is already in use",
+                                    category=UserWarning)
+            try:
+                cluster = LocalCluster(n_workers=k, threads_per_worker=1, processes=True,
+                                       host="127.0.0.1", dashboard_address=None,
+                                       silence_logs=logging.CRITICAL)
+            except Exception as exc:
+                raise ExecutorError(f"could not start {k} local dask workers: "
+                                    f"{type(exc).__name__}: {exc}") from None
+            client = Client(cluster, set_as_default=False)
+        else:
+            if not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
+                raise ExecutorError(f"scheduler address must look like tcp://HOST:PORT, "
+                                    f"not {scheduler!r}")
+            try:
+                client = Client(scheduler, timeout=f"{timeout}s", set_as_default=False)
+            except (OSError, TimeoutError) as exc:
+                raise ExecutorError(f"cannot reach the dask scheduler at {scheduler}: "
+                                    f"{exc}") from None
+        try:
+            n = _check_workers(client, timeout)
+            yield Executor(client, local=cluster is not None, workers=n)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+
+def add_executor_options(parser: argparse.ArgumentParser) -> None:
+    """Add ``--scheduler ADDRESS | --workers K`` (mutually exclusive) to ``parser``."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on this dask cluster (tcp://HOST:PORT, started with "
+                            "`dask scheduler` and `dask worker`)")
+    group.add_argument("--workers", metavar="K", type=_workers,
+                       help="local worker processes (default: the machine's cores)")
+
+
+def _workers(text: str) -> int:
+    try:
+        k = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if k < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {k}")
+    return k
+
+
+def open_executor_from_args(args, **kwargs):
+    """:func:`open_executor` with the options :func:`add_executor_options` added."""
+    return open_executor(getattr(args, "scheduler", None), getattr(args, "workers", None),
+                         **kwargs)
