@@ -109,6 +109,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="riptide: MOOSDB host (default localhost)")
     c.add_argument("--moos-port", type=int, default=9000, metavar="PORT",
                    help="riptide: MOOSDB port (default 9000)")
+    c.add_argument("--no-watchdog", action="store_true",
+                   help="folaga: do not start the watchdog node (gozone watchdog) that zeroes "
+                        "the thrust when this run dies")
     _sim_options(c)
     c.add_argument("--json", action="store_true", help="print the run report JSON")
     c.set_defaults(run=cmd_run)
@@ -474,18 +477,37 @@ def _sigterm_interrupts():
         return None
 
 
+def _vehicle_supervisor(net, journal, resume: bool, sensors):
+    """The supervisor of a run on a real vehicle, watching ``sensors`` for loss."""
+    import inspect
+
+    from .supervisor import Supervisor
+
+    # ``sensors`` is the supervisor's (DESIGN 7); a supervisor without it watches the sounder.
+    extra = {"sensors": tuple(sensors)}
+    if resume:
+        if "sensors" not in inspect.signature(Supervisor.resume).parameters:
+            extra = {}
+        return Supervisor.resume(journal, expect=net, **extra)
+    if "sensors" not in inspect.signature(Supervisor).parameters:
+        extra = {}
+    return Supervisor(net, journal=journal, **extra)
+
+
 def _run_folaga(args, out, journal) -> int:
     """``gozone run --vehicle folaga``: the validated net flies the Folaga over ROS1.
 
     A rospy node named ``gozone`` runs the adapter (:class:`vehicles.folaga.FolagaROS`) with the
-    mission's origin; the run loop paces itself on ROS time (``advance=adapter.wait``), so a
-    simulated ``/clock`` under ``/use_sim_time`` works too. The adapter's echosounder events go
-    into the journal with the supervisor's.
+    mission's origin and ``safety.sensor_timeout``; the run loop paces itself on ROS time
+    (``advance=adapter.wait``), so a simulated ``/clock`` under ``/use_sim_time`` works too. The
+    adapter's echosounder and compass events go into the journal with the supervisor's. Unless
+    ``--no-watchdog``, ``gozone watchdog`` is started first, in a session of its own (it
+    outlives this process), and stopped after the adapter has stopped the Folaga.
     """
     from vehicles.folaga import FolagaConfigError, FolagaError, FolagaROS, import_ros
 
+    from .cli_watchdog import start_watchdog
     from .loop import run as run_loop
-    from .supervisor import Supervisor
 
     try:
         rospy = import_ros().rospy
@@ -499,19 +521,22 @@ def _run_folaga(args, out, journal) -> int:
     if not rosgraph.is_master_online():
         raise UsageError(f"no ROS master at {rosgraph.get_master_uri()}: start roscore (or the "
                          "Folaga's launch file) first, or set ROS_MASTER_URI")
-    rospy.init_node("gozone", disable_signals=True)
+    watchdog = None if args.no_watchdog else start_watchdog(journal + ".watchdog.log")
     vehicle = sup = None
     # SIGTERM (systemd, roslaunch's escalation, kill) stops like Ctrl-C: through the `finally`
     # below, which stops the thrust, and `gozone: interrupted`.
     previous_term = _sigterm_interrupts()
     try:
+        rospy.init_node("gozone", disable_signals=True)
         try:
-            vehicle = FolagaROS(origin=mission.origin)
+            vehicle = FolagaROS(origin=mission.origin,
+                                sensor_timeout=mission.safety.sensor_timeout)
+            if watchdog is not None:  # up before the first command, or no run
+                watchdog.wait_up()
             vehicle.wait_ready()
-        except (FolagaConfigError, FolagaError) as exc:
+        except (FolagaConfigError, FolagaError, RuntimeError) as exc:
             raise UsageError(str(exc)) from None
-        sup = (Supervisor.resume(journal, expect=net) if args.resume
-               else Supervisor(net, journal=journal))
+        sup = _vehicle_supervisor(net, journal, args.resume, ("echosounder", "compass"))
         vehicle.set_state_source(lambda: {**sup.state(), "marking": {sup.place: 1}})
         first: list = []
         forwarded = [0]
@@ -519,10 +544,11 @@ def _run_folaga(args, out, journal) -> int:
         def watch(obs, cmd):
             if not first:
                 first.append(obs.t)
-            for e in vehicle.events[forwarded[0]:]:
-                if e["kind"].startswith("echosounder"):
+            new = vehicle.events[forwarded[0]:]  # a plain list, only ever appended to
+            forwarded[0] += len(new)
+            for e in new:
+                if e["kind"].startswith(("echosounder", "compass")):
                     sup.report_event(e["t"], e["kind"], e["message"])  # into the journal too
-            forwarded[0] = len(vehicle.events)
 
         resumed_from = len(sup.fired) if args.resume else None
         try:
@@ -537,10 +563,12 @@ def _run_folaga(args, out, journal) -> int:
         if sup is not None:
             sup.close()
         rospy.signal_shutdown("gozone run is over")
+        if watchdog is not None:  # the Folaga is stopped: the watchdog has nothing to guard
+            watchdog.stop()
         if previous_term is not None:
             signal.signal(signal.SIGTERM, previous_term)
     return _report_run(out, args, "folaga", result, sup, first, vehicle.events, resumed_from,
-                       journal, own_events=("echosounder",))
+                       journal, own_events=("echosounder", "compass"))
 
 
 def _report_run(out, args, name, result, sup, first, vehicle_events, resumed_from, journal,

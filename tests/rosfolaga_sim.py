@@ -8,6 +8,7 @@ topic               type                    dir  what
 ==================  ======================  ===  ==========================================
 /aww_turn           std_msgs/Float64        in   pump command in [-1, 1] (+ = starboard)
 /aww_forward        std_msgs/Float64        in   propeller thrust in [0, 1]
+/aww_dive           std_msgs/Float64        in   dive pumps in [-1, 1] (traced only: 2D)
 /clock              rosgraph_msgs/Clock     out  simulated time, every step (10 Hz sim)
 /sensor_heading     std_msgs/Float64        out  true heading + noise, deg, 10 Hz sim
 /sensor_echosounder std_msgs/Float64        out  bathymetry under the vehicle + noise, 5 Hz
@@ -22,7 +23,14 @@ proportional to ``/aww_turn`` (``--max-turn-rate`` deg/s at full command), the s
 ``--max-speed`` times ``/aww_forward`` with a first-order lag.
 
 ``--sounder-off-after T --sounder-off-for D`` silences the echosounder for D simulated
-seconds, T seconds after the first command.
+seconds, T seconds after the first command; ``--no-sounder``: it never speaks.
+``--compass-off-after T --compass-off-for D`` does the same to the compass (D default: for
+ever).
+
+Like the Folaga's drivers, it holds the last command received for ever (which is why Go-Zone
+has a watchdog). ``--trace F`` appends a JSON line to F at each change of a command topic's
+value or publisher: ``{"wall": Unix time, "t": simulated s, "topic", "value", "from": the
+publishing node}``, so that a test can tell how soon the thrust stopped, in wall time.
 
 ``--manual-after T --manual-for D`` plays the operator: T simulated seconds after the first
 command received, it publishes ``/manual_control`` true, holds the course with the last thrust
@@ -35,6 +43,7 @@ Run as ``python tests/rosfolaga_sim.py --bathymetry examples/ty_colo_bathy.xyz``
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -108,6 +117,13 @@ def _parser() -> argparse.ArgumentParser:
                    help="the echosounder falls silent T s after the first command...")
     p.add_argument("--sounder-off-for", type=float, default=10.0, metavar="D",
                    help="...for D s")
+    p.add_argument("--no-sounder", action="store_true", help="never publish the echosounder")
+    p.add_argument("--compass-off-after", type=float, default=None, metavar="T",
+                   help="the compass falls silent T s after the first command...")
+    p.add_argument("--compass-off-for", type=float, default=math.inf, metavar="D",
+                   help="...for D s (default: for ever)")
+    p.add_argument("--trace", default=None, metavar="F",
+                   help="append each change of a received command to F (JSON lines)")
     p.add_argument("--max-time", type=float, default=3000.0, help="stop after this sim time")
     p.add_argument("--seed", type=int, default=0)
     return p
@@ -137,21 +153,40 @@ def main(argv=None) -> int:
     pub_gps = rospy.Publisher("/sensor_gps", NavSatFix, queue_size=10)
     pub_manual = rospy.Publisher("/manual_control", Bool, queue_size=10, latch=True)
     state = {"manual": False, "first": None, "received": 0}
+    trace = open(args.trace, "a", buffering=1) if args.trace else None
+    traced = {}
+
+    def note(topic, msg):
+        """One trace line when the topic's value or publisher changes."""
+        if trace is None:
+            return
+        sender = getattr(msg, "_connection_header", {}).get("callerid", "?")
+        key = (float(msg.data), sender)
+        if traced.get(topic) != key:
+            traced[topic] = key
+            trace.write(json.dumps({"wall": time.time(), "t": state["now"], "topic": topic,
+                                    "value": key[0], "from": sender}) + "\n")
 
     def on_turn(msg):
         state["received"] += 1
+        note("/aww_turn", msg)
         if not state["manual"]:
             sim.turn = min(1.0, max(-1.0, float(msg.data)))
 
     def on_forward(msg):
+        note("/aww_forward", msg)
         if state["first"] is None:
             state["first"] = state["now"]
         if not state["manual"]:
             sim.forward = min(1.0, max(0.0, float(msg.data)))
 
+    def on_dive(msg):
+        note("/aww_dive", msg)
+
     state["now"] = 0.0
     rospy.Subscriber("/aww_turn", Float64, on_turn, queue_size=20)
     rospy.Subscriber("/aww_forward", Float64, on_forward, queue_size=20)
+    rospy.Subscriber("/aww_dive", Float64, on_dive, queue_size=20)
     rospy.set_param("/use_sim_time", True)
     pub_manual.publish(Bool(data=False))
 
@@ -169,11 +204,16 @@ def main(argv=None) -> int:
             clock = Clock()
             clock.clock = rospy.Time.from_sec(t + 1.0)  # from 1 s: ROS time 0 means "no clock"
             pub_clock.publish(clock)
-            pub_heading.publish(Float64(data=sim.compass(args.compass_sigma)))
             first = state["first"]
-            silent = (args.sounder_off_after is not None and first is not None and
-                      first + args.sounder_off_after <= t <
-                      first + args.sounder_off_after + args.sounder_off_for)
+            compass_off = (args.compass_off_after is not None and first is not None and
+                           first + args.compass_off_after <= t <
+                           first + args.compass_off_after + args.compass_off_for)
+            if not compass_off:
+                pub_heading.publish(Float64(data=sim.compass(args.compass_sigma)))
+            silent = args.no_sounder or (
+                args.sounder_off_after is not None and first is not None and
+                first + args.sounder_off_after <= t <
+                first + args.sounder_off_after + args.sounder_off_for)
             if k % steps_per_ping == 0 and not silent:
                 pub_depth.publish(Float64(data=sim.sounder(args.depth_sigma)))
             if k % steps_per_fix == 0:

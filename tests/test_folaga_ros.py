@@ -1,6 +1,8 @@
 """The Folaga adapter with real ROS1: a real ``roscore`` on a port of its own, the simulated
 Folaga node (``tests/rosfolaga_sim.py``, on a 20x simulated ``/clock``), ``rosbag record``, and
-``gozone run ... --vehicle folaga`` in a child process.
+``gozone run ... --vehicle folaga`` in a child process (with its watchdog node, ``gozone
+watchdog``, in a process of its own). The watchdog's and the adapter's decisions are also tested
+without ROS at the end.
 
 Skipped only when ``roscore`` is not installed at all (``scripts/setup-ros.sh`` installs it).
 Every child runs in its own process group, killed in the fixtures' teardown; every wait has a
@@ -14,6 +16,7 @@ Helpers for other tests (the replay tests, say): :func:`ros_master` / :func:`ros
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import signal
@@ -36,6 +39,7 @@ SPEEDUP = 20.0
 SENSOR_AND_COMMAND_TOPICS = ("/sensor_heading", "/sensor_echosounder", "/sensor_gps",
                              "/manual_control", "/aww_turn", "/aww_forward", "/loc_heading",
                              "/gozone/state", "/gozone/observation")
+WATCHDOG = "/gozone_watchdog"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -130,6 +134,26 @@ class RosMaster:
         _, (pubs, _, _) = self._call("getSystemState")
         return next((nodes for t, nodes in pubs if t == topic), [])
 
+    def node_pid(self, node):
+        """The process id of a registered node, or None."""
+        try:
+            code, uri = self._call("lookupNode", node)
+            if code != 1:
+                return None
+            code, _, pid = xmlrpc.client.ServerProxy(uri).getPid("/pytest")
+            return pid if code == 1 else None
+        except OSError:
+            return None
+
+    def kill_node(self, node) -> None:
+        """SIGKILL a registered node's process (a watchdog left behind by a killed run)."""
+        pid = self.node_pid(node)
+        if pid is not None:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
 
 @pytest.fixture(scope="module")
 def ros_master(tmp_path_factory):
@@ -153,6 +177,7 @@ def ros_master(tmp_path_factory):
             raise AssertionError("roscore exited: " + (home / "roscore.log").read_text())
         yield master
     finally:
+        master.kill_node(WATCHDOG)
         stop_group(proc)
 
 
@@ -189,6 +214,7 @@ def ros(ros_master, tmp_path):
     finally:
         for proc in reversed(session.children):
             stop_group(proc)
+        ros_master.kill_node(WATCHDOG)  # it outlives a killed run, by design
         for name in ("/use_sim_time", "/gozone"):
             ros_master.delete_param(name)
 
@@ -306,6 +332,49 @@ def data(messages, topic) -> list:
     return [(t, m.data) for tp, t, m in messages if tp == topic]
 
 
+def read_bag_from(path) -> list:
+    """Like :func:`read_bag`, with the publishing node: ``(topic, t, message, callerid)``."""
+    from rosbags.rosbag1 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    out = []
+    with Reader(Path(path)) as reader:
+        for conn, t, raw in reader.messages():
+            out.append((conn.topic, t * 1e-9, store.deserialize_ros1(raw, conn.msgtype),
+                        conn.ext.callerid))
+    out.sort(key=lambda m: m[1])
+    return out
+
+
+def read_trace(path) -> list:
+    """The simulated Folaga's ``--trace``: what it received, at each change."""
+    path = Path(path)
+    if not path.exists():
+        return []
+    out = []
+    for line in path.read_text().splitlines():
+        try:
+            out.append(json.loads(line))
+        except ValueError:  # a line being written
+            pass
+    return out
+
+
+def unreachable_mission(tmp_path, safety=None) -> Path:
+    """Ty Colo with an isobath the vehicle never meets on the second leg (it times out)."""
+    text = TY_COLO.read_text()
+    assert "until: {crosses: 1.5, going: deeper}" in text
+    text = text.replace("until: {crosses: 1.5, going: deeper}",
+                        "until: {crosses: 40.0, going: deeper}")
+    text = text.replace("bathymetry: ty_colo_bathy.xyz", f"bathymetry: {BATHY}")
+    if safety:
+        text += "safety: {" + ", ".join(f"{k}: {v}" for k, v in safety.items()) + "}\n"
+    mission = tmp_path / "ty_colo_unreachable.yaml"
+    mission.write_text(text)
+    return mission
+
+
 # ---------------------------------------------------------------------------------------------
 # The tests
 
@@ -398,19 +467,15 @@ def test_manual_control_pauses_and_silences_the_adapter(ros, tmp_path):
 
 def test_abort_publishes_zero_thrust(ros, tmp_path):
     """An isobath the vehicle never meets: the step times out, the mission aborts, and the
-    adapter stops the propeller (thrust 0, turn 0). On the way, a silent echosounder raises
-    an event (in the journal too) and the timed leg goes on."""
-    text = TY_COLO.read_text()
-    assert "until: {crosses: 1.5, going: deeper}" in text
-    text = text.replace("until: {crosses: 1.5, going: deeper}",
-                        "until: {crosses: 40.0, going: deeper}")
-    text = text.replace("bathymetry: ty_colo_bathy.xyz", f"bathymetry: {BATHY}")
-    mission = tmp_path / "ty_colo_unreachable.yaml"
-    mission.write_text(text)
+    adapter stops the propeller (thrust 0, turn 0) and sets the dive pumps to rise. On the
+    way, a silent echosounder raises an event (in the journal too) and, shorter than the
+    mission's ``safety.sensor_timeout`` (30 s here), lets the timed leg go on."""
+    mission = unreachable_mission(tmp_path, {"sensor_timeout": 30.0})
     # The echosounder also falls silent for 15 s during the first (timed) leg.
     start_folaga_sim(ros, "--sounder-off-after", 20, "--sounder-off-for", 15)
     journal = tmp_path / "abort.journal"
-    with BagRecorder(ros, tmp_path / "abort.bag", ("/aww_turn", "/aww_forward")) as bag:
+    with BagRecorder(ros, tmp_path / "abort.bag",
+                     ("/aww_turn", "/aww_forward", "/aww_dive")) as bag:
         code, doc, err = gozone_run(ros, mission, QUERY, journal)
     assert code == 1, err
     assert doc["status"] == "aborted"
@@ -428,11 +493,16 @@ def test_abort_publishes_zero_thrust(ros, tmp_path):
     assert last["to"] == "abort"
     messages = read_bag(bag.path)
     forward = data(messages, "/aww_forward")
-    before = [v for t, v in forward if t < last["t"]]
+    # (what the watchdog may say after the run has closed is 0 too, and not the adapter's)
+    mine = [(t, m.data) for tp, t, m, node in read_bag_from(bag.path)
+            if tp == "/aww_forward" and node == "/gozone"]
+    before = [v for t, v in mine if t < last["t"]]
     after = [v for t, v in forward if t > last["t"] + 0.5]
     assert before and all(v > 0.5 for v in before[-10:])
     assert after and all(v == 0.0 for v in after), after[:10]
     assert all(v == 0.0 for t, v in data(messages, "/aww_turn") if t > last["t"] + 0.5)
+    dive = data(messages, "/aww_dive")  # only an abort commands the dive pumps: all rise
+    assert dive and all(v == -1.0 for _, v in dive) and dive[0][0] >= last["t"] - 0.5, dive
 
 
 def test_sigterm_stops_the_thrust_and_resume_completes(ros, tmp_path):
@@ -485,3 +555,166 @@ def test_no_master_is_one_error_line(ros_master, tmp_path):
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("gozone: error: no ROS master"), p.stderr
+
+
+def test_waits_for_the_echosounder_as_well_as_the_compass(ros, tmp_path):
+    """A Folaga whose echosounder never speaks: the run does not start; after
+    ``~ready_timeout`` one error line names what is missing (the compass is fine), exit 2, and
+    the watchdog it started is gone."""
+    start_folaga_sim(ros, "--no-sounder")
+    ros.master.set_param("/gozone/ready_timeout", 3.0)
+    code, doc, err = gozone_run(ros, TY_COLO, QUERY, tmp_path / "j", timeout=60)
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0] == ("gozone: error: the Folaga is not ready after 3 s: no echosounder "
+                        "reading on /sensor_echosounder (are its driver nodes running?)"), err
+    assert doc["status"] == "error"
+    assert wait_until(lambda: ros.master.node_pid(WATCHDOG) is None, 10, "the watchdog to go")
+    assert "armed" not in (tmp_path / "j.watchdog.log").read_text()  # nothing was commanded
+
+
+def test_compass_silence_stops_the_folaga_and_aborts(ros, tmp_path):
+    """The compass falls silent for good 20 s into the first (timed) leg. The adapter, on its
+    own, stops the Folaga after its ``~sensor_timeout`` (a ROS parameter: 3 s here) -- thrust
+    0 and turn 0, no steering on a frozen estimate -- and hands the supervisor no heading; the
+    supervisor aborts after the mission's ``safety.sensor_timeout`` (5 s) of missing headings,
+    and the abort sets the dive pumps to rise."""
+    trace = tmp_path / "trace.jsonl"
+    # 10x, not 20x: the adapter takes a sensor for silent only after 0.25 s of wall time too
+    # (a starved process is not a silent sensor), 2.5 s of simulated time here.
+    start_folaga_sim(ros, "--compass-off-after", 20, "--trace", trace, speedup=10.0)
+    ros.master.set_param("/gozone/sensor_timeout", 3.0)
+    journal = tmp_path / "compass.journal"
+    code, doc, err = gozone_run(ros, TY_COLO, QUERY, journal)
+    assert code == 1, err
+    assert doc["status"] == "aborted", doc
+    entries = read_trace(trace)
+    first = next(e["t"] for e in entries if e["topic"] == "/aww_forward")
+    off = first + 20.0 + 1.0  # ROS time = simulated time + 1 s (see rosfolaga_sim.py)
+    silent = [e["t"] for e in doc["vehicle_events"] if e["kind"] == "compass_silent"]
+    assert len(silent) == 1 and 2.8 < silent[0] - off < 4.5, (off, doc["vehicle_events"])
+    events = [r["event"] for r in journal_records(journal) if r.get("kind") == "event"]
+    assert "compass_silent" in events, events
+
+    def at_vehicle(topic, node="/gozone"):  # (ROS time, value) as the Folaga received them
+        return [(e["t"] + 1.0, e["value"]) for e in entries
+                if e["topic"] == topic and e["from"] == node]
+
+    forward, turn = at_vehicle("/aww_forward"), at_vehicle("/aww_turn")
+    assert any(v > 0.5 for t, v in forward if t < off)  # it was driving
+    # The adapter's own stop: thrust and turn 0 from its timeout on, before the supervisor's.
+    stopped = next(t for t, v in forward if t > off and v == 0.0)
+    assert stopped - off < 4.5, (off, stopped)
+    assert all(v == 0.0 for t, v in forward + turn if t >= stopped), (forward[-5:], turn[-5:])
+    last = doc["fired"][-1]
+    assert last["to"] == "abort" and last["step"] == 1, doc["fired"]
+    assert 4.5 < last["t"] - off <= 5.0 + 1.0, (off, last)  # safety.sensor_timeout + 1 s
+    assert stopped < last["t"]
+    assert [v for _, v in at_vehicle("/aww_dive")] == [-1.0]  # traced at each change
+
+
+def test_sigkill_of_the_run_the_watchdog_stops_the_thrust(ros, tmp_path):
+    """SIGKILL of ``gozone run`` (its whole process group) mid-leg: its watchdog node, in a
+    process of its own, zeroes /aww_forward and /aww_turn within 3 s (wall and ROS time:
+    2 s of silent /gozone/state) and keeps re-publishing them; the Folaga (which holds the
+    last command it got) stays stopped. A resumed run (here without a watchdog of its own)
+    brings the state back: the old watchdog lets go and the mission completes."""
+    trace = tmp_path / "trace.jsonl"
+    start_folaga_sim(ros, "--trace", trace)
+    journal = tmp_path / "killed.journal"
+    cmd = [sys.executable, "-m", "gozone_runtime", "run", str(TY_COLO), "reach b2",
+           "--vehicle", "folaga", "--journal", str(journal)]
+    with BagRecorder(ros, tmp_path / "killed.bag",
+                     ("/aww_forward", "/aww_turn", "/gozone/state")) as bag:
+        proc = ros.spawn(cmd, "killed")
+
+        def driving():
+            if proc.poll() is not None:
+                raise AssertionError(ros.log("killed"))
+            return any(e["topic"] == "/aww_forward" and e["value"] > 0.5
+                       for e in read_trace(trace))
+
+        wait_until(driving, 60, "the run to drive the Folaga")
+        dog = ros.master.node_pid(WATCHDOG)
+        assert dog is not None and dog != proc.pid
+        time.sleep(0.5)
+        killed = time.time()
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+
+        def zeroed():
+            return next((e for e in read_trace(trace) if e["topic"] == "/aww_forward"
+                         and e["wall"] > killed and e["value"] == 0.0), None)
+
+        stop = wait_until(zeroed, 10, "the thrust to stop")
+        assert stop["from"] == WATCHDOG and stop["wall"] - killed <= 3.0, (stop, killed)
+        time.sleep(1.0)  # a moment of simulated time (20 s): it stays stopped
+        assert ros.master.node_pid(WATCHDOG) == dog
+    last = {}
+    for e in read_trace(trace):
+        last[e["topic"]] = e
+    assert last["/aww_forward"]["value"] == 0.0 and last["/aww_turn"]["value"] == 0.0, last
+    messages = read_bag_from(bag.path)
+    beat = max(t for tp, t, m, node in messages if tp == "/gozone/state")
+    zeros = [(t, tp, m.data) for tp, t, m, node in messages if node == WATCHDOG]
+    assert zeros and all(v == 0.0 for _, _, v in zeros)
+    assert 2.0 <= zeros[0][0] - beat <= 3.0, (beat, zeros[:3])  # ROS time, too
+    times = [t for t, tp, _ in zeros if tp == "/aww_forward"]
+    gaps = sorted(b - a for a, b in zip(times, times[1:]))
+    assert len(times) >= 5 and gaps[len(gaps) // 2] <= 1.0, times  # re-published
+
+    code, doc, err = gozone_run(ros, TY_COLO, "reach b2", journal, "--resume",
+                                "--no-watchdog")
+    assert code == 0, err
+    assert doc["status"] == "done" and doc["resumed_from"] >= 0
+    log = (tmp_path / "killed.journal.watchdog.log").read_text()
+    assert [w for w in ("armed", "tripped", "released") if w in log] == \
+        ["armed", "tripped", "released"], log
+
+
+# ---------------------------------------------------------------------------------------------
+# Without ROS: the watchdog's decisions and the adapter's parameters
+
+def test_watchdog_logic():
+    from vehicles.folaga_watchdog import WatchdogLogic
+
+    dog = WatchdogLogic(timeout=2.0, period=0.125)  # (times exact in binary)
+    assert [dog.tick(t) for t in (0.0, 5.0, 50.0)] == [(False, None)] * 3  # not armed
+    assert dog.beat(100.0) == "armed"
+    assert dog.tick(102.0) == (False, None)  # exactly the timeout: still alive
+    assert dog.tick(102.125) == (True, "tripped") and dog.tripped
+    published = [102.125 + k / 64 for k in range(1, 128) if dog.tick(102.125 + k / 64)[0]]
+    assert published == [102.125 + k / 8 for k in range(1, 16)]  # every period
+    dog.manual = True  # the operator drives: silent, though still tripped
+    assert not any(dog.tick(104.0 + k / 10)[0] for k in range(20)) and dog.tripped
+    dog.manual = False
+    assert dog.tick(106.05) == (True, None)  # at once
+    assert dog.beat(106.1) == "released" and not dog.tripped
+    assert dog.tick(106.2) == (False, None)
+    assert dog.beat(106.3) is None
+    assert dog.tick(50.0) == (False, None)  # time went back: silence counts from there
+    assert dog.tick(52.5) == (True, "tripped")
+    for bad in (0.0, -1.0, math.nan, True):
+        with pytest.raises(ValueError):
+            WatchdogLogic(timeout=bad)
+
+
+def test_adapter_parameters():
+    from vehicles.folaga import FolagaConfig, FolagaConfigError
+
+    def params(**given):
+        return lambda name, default: given.get(name[1:], default)
+
+    cfg = FolagaConfig.from_params(params(), {"sensor_timeout": 8.0})
+    assert (cfg.sensor_timeout, cfg.topic_dive, cfg.surface_dive) == (8.0, "/aww_dive", -1.0)
+    cfg = FolagaConfig.from_params(params(sensor_timeout=3.0), {"sensor_timeout": 8.0})
+    assert cfg.sensor_timeout == 3.0  # the ROS parameter wins over the mission
+    assert FolagaConfig.from_params(params(topic_dive="")).topic_dive == ""
+    assert FolagaConfig(sensor_timeout=0.5).check().compass_gap == 0.5
+    for bad in ({"surface_dive": -1.5}, {"sensor_timeout": 0.0}, {"sensor_timeout": math.nan},
+                {"topic_forward": ""}, {"compass_gap": -1.0}):
+        with pytest.raises(FolagaConfigError):
+            FolagaConfig(**bad).check()
+    with pytest.raises(ValueError):
+        FolagaConfig.from_params(params(), {"no_such_field": 1})

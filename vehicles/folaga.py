@@ -15,9 +15,12 @@ topic                   type                        dir  units                  
 ``/aww_turn``           std_msgs/Float64            out  pumps in [-1, 1], + turns   control 10 Hz
                                                          to starboard (heading up)
 ``/aww_forward``        std_msgs/Float64            out  propeller thrust in [0, 1]  control 10 Hz
+``/aww_dive``           std_msgs/Float64            out  dive pumps in [-1, 1],      on abort,
+                                                         - rises (``~surface_dive``)  10 Hz
 ``/loc_heading``        std_msgs/Float64MultiArray  out  [deg, deg/s] from the EKF   each compass
-``/gozone/state``       std_msgs/String (JSON)      out  step, marking, last         1 Hz and at
-                                                         firing, command             each firing
+``/gozone/state``       std_msgs/String (JSON)      out  step, marking, last         5 Hz and at
+                                                         firing, command: also the   each firing
+                                                         watchdog's heartbeat
 ``/gozone/observation`` std_msgs/Float64MultiArray  out  [t s, depth m or NaN,       each run-loop
                                                          heading deg or NaN,         observation
                                                          manual 0/1]: what the
@@ -25,25 +28,35 @@ topic                   type                        dir  units                  
 ======================  ==========================  ===  ==========================  =============
 
 Each name is a ROS parameter: ``~topic_heading``, ``~topic_echosounder``, ``~topic_gps``,
-``~topic_manual``, ``~topic_turn``, ``~topic_forward``, ``~topic_loc_heading``, ``~topic_state``,
-``~topic_observation``.
+``~topic_manual``, ``~topic_turn``, ``~topic_forward``, ``~topic_dive`` (``""``: none),
+``~topic_loc_heading``, ``~topic_state``, ``~topic_observation``.
 
 Other parameters: ``~heading_offset`` (deg, added to every compass reading: the compass
 calibration), ``~max_speed`` (m/s at full thrust, default 1.0) or ``~thrust_table`` (a list of
 ``[speed, thrust]`` pairs, interpolated), ``~echosounder_timeout`` (s, default 2: a sounder
-silent longer gives no depth, the heading is held and an event is raised), ``~control_rate``
-(Hz, default 10), ``~state_rate`` (Hz, default 1), ``~observe_rate`` (Hz, default 5: the run
-loop's), ``~kp``, ``~kd`` (the PD law's gains), ``~compass_sigma`` (deg, what the EKF assumes),
-``~ready_timeout`` (s of wall time to wait for the first compass reading), ``~clock_timeout``
-(s of wall time ROS time may stand still under ``/use_sim_time`` before giving up).
+silent longer gives no depth, the heading is held and an event is raised),
+``~sensor_timeout`` (s, default the mission's ``safety.sensor_timeout``: a compass silent longer
+stops the Folaga, thrust 0 and turn 0, and observations carry no heading), ``~compass_gap``
+(s, default 1: a compass silent longer stops the turn, the estimate being stale),
+``~surface_dive`` (the dive pump command of an abort, default -1: all rise),
+``~control_rate`` (Hz, default 10), ``~state_rate`` (Hz, default 5), ``~observe_rate`` (Hz,
+default 5: the run loop's), ``~kp``, ``~kd`` (the PD law's gains), ``~compass_sigma`` (deg, what
+the EKF assumes), ``~ready_timeout`` (s of wall time to wait for the first compass and
+echosounder readings), ``~clock_timeout`` (s of wall time ROS time may stand still under
+``/use_sim_time`` before giving up).
 
 How it flies. Each compass reading (plus ``~heading_offset``) goes through the
 :class:`~vehicles.folaga_model.HeadingEKF` of eq. 3.1 (the Folaga has no gyroscope: the EKF
 estimates the turn rate too) and out on ``/loc_heading``. At ``~control_rate`` the PD law of
 eq. 3.2 (:class:`~vehicles.folaga_model.HeadingPD`) turns the commanded heading and the estimate
-into the pump command on ``/aww_turn``, saturated to [-1, 1]; the commanded speed becomes the
-propeller thrust on ``/aww_forward`` through the thrust map (:func:`thrust_of`). ``done`` and
-``abort`` publish thrust 0 and turn 0 (the Folaga floats up when it stops). While
+(propagated at its turn rate from the last compass reading to now) into the pump command on
+``/aww_turn``, saturated to [-1, 1]; the commanded speed becomes the propeller thrust on
+``/aww_forward`` through the thrust map (:func:`thrust_of`). ``done`` and ``abort`` publish
+thrust 0 and turn 0; ``abort`` (which asks to surface) also drives the four dive pumps of
+report section 3.2.1.2 to rise (``~surface_dive`` on ``~topic_dive``). The ballast and the
+battery pack are left alone: they move only in the Folaga's calibration mode, which disables
+the propulsion commands (report section 3.1.2.2). A compass silent for ``~sensor_timeout``
+stops the Folaga the same way (no steering on a frozen estimate) until it reads again. While
 ``/manual_control`` is true the adapter publishes no command at all: the operator drives, and
 :meth:`FolagaROS.observe` reports ``manual=True`` so that the supervisor pauses.
 
@@ -214,17 +227,21 @@ class FolagaConfig:
     topic_loc_heading: str = "/loc_heading"
     topic_state: str = "/gozone/state"
     topic_observation: str = "/gozone/observation"
+    topic_dive: str = "/aww_dive"     # the dive pumps; "" publishes nothing there
     heading_offset: float = 0.0       # deg, added to each compass reading
     max_speed: float = 1.0            # m/s at full thrust
     thrust_table: Optional[tuple] = None  # ((speed, thrust), ...) instead of max_speed
     echosounder_timeout: float = 2.0  # s
+    sensor_timeout: float = 5.0       # s without a compass reading: stop (the mission's)
+    compass_gap: float = 1.0          # s without a compass reading: stop turning
+    surface_dive: float = -1.0        # dive pump command on abort (-1: all pumps rise)
     control_rate: float = 10.0        # Hz, PD law and commands
-    state_rate: float = 1.0           # Hz, /gozone/state
+    state_rate: float = 5.0           # Hz, /gozone/state (the watchdog's heartbeat)
     observe_rate: float = 5.0         # Hz, the run loop (the echosounder's rate)
     kp: float = 0.08                  # HeadingPD
     kd: float = 0.25
     compass_sigma: float = 2.0        # deg, HeadingEKF
-    ready_timeout: float = 30.0       # s wall: first compass reading
+    ready_timeout: float = 30.0       # s wall: first compass and echosounder readings
     clock_timeout: float = 10.0       # s wall: ROS time standing still under /use_sim_time
 
     def check(self) -> "FolagaConfig":
@@ -237,11 +254,14 @@ class FolagaConfig:
         for f in fields(self):
             if f.name.startswith("topic_"):
                 v = getattr(self, f.name)
+                if f.name == "topic_dive" and v == "":
+                    continue  # no dive pump topic: abort only stops
                 if not (isinstance(v, str) and v.strip()):
                     raise FolagaConfigError(f"~{f.name} must be a topic name, not {v!r}")
-        positive = ("max_speed", "echosounder_timeout", "control_rate", "state_rate",
-                    "observe_rate", "compass_sigma", "ready_timeout", "clock_timeout")
-        for name in positive + ("heading_offset", "kp", "kd"):
+        positive = ("max_speed", "echosounder_timeout", "sensor_timeout", "compass_gap",
+                    "control_rate", "state_rate", "observe_rate", "compass_sigma",
+                    "ready_timeout", "clock_timeout")
+        for name in positive + ("heading_offset", "kp", "kd", "surface_dive"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise FolagaConfigError(f"~{name} must be a finite number, not {v!r}")
@@ -252,15 +272,27 @@ class FolagaConfig:
         for name in ("kp", "kd"):
             if getattr(self, name) < 0:
                 raise FolagaConfigError(f"~{name} must be >= 0, not {getattr(self, name)!r}")
+        if not -1.0 <= self.surface_dive <= 1.0:
+            raise FolagaConfigError(f"~surface_dive must be in [-1, 1], not "
+                                    f"{self.surface_dive!r}")
+        if self.compass_gap > self.sensor_timeout:
+            self.compass_gap = self.sensor_timeout
         self.thrust_table = _check_table(self.thrust_table)
         return self
 
     @classmethod
-    def from_params(cls, get_param: Callable) -> "FolagaConfig":
-        """Read every field as the private parameter ``~NAME`` (``rospy.get_param``)."""
+    def from_params(cls, get_param: Callable, defaults: Optional[dict] = None
+                    ) -> "FolagaConfig":
+        """Read every field as the private parameter ``~NAME`` (``rospy.get_param``);
+        ``defaults`` replaces some of the built-in defaults (the mission's
+        ``safety.sensor_timeout``, say), a ROS parameter still wins over them."""
+        defaults = dict(defaults or {})
+        unknown = set(defaults) - {f.name for f in fields(cls)}
+        if unknown:
+            raise ValueError(f"not FolagaConfig fields: {sorted(unknown)}")
         values = {}
         for f in fields(cls):
-            values[f.name] = get_param(f"~{f.name}", f.default)
+            values[f.name] = get_param(f"~{f.name}", defaults.get(f.name, f.default))
         return cls(**values).check()
 
     def thrust(self, speed: float) -> float:
@@ -336,16 +368,18 @@ class FolagaROS:
     ----------
     events : list of dict
         ``t``, ``kind``, ``message`` of what the operator should know (``echosounder_silent``,
-        ``echosounder_back``, ``manual``, ``automatic``).
+        ``echosounder_back``, ``compass_silent``, ``compass_back``, ``manual``,
+        ``automatic``).
     """
 
     def __init__(self, config: Optional[FolagaConfig] = None, *,
                  origin: Optional[Tuple[float, float]] = None, pd: Optional[HeadingPD] = None,
-                 ekf: Optional[HeadingEKF] = None):
+                 ekf: Optional[HeadingEKF] = None, sensor_timeout: Optional[float] = None):
         ros = self._ros = import_ros()
         rospy = self._rospy = ros.rospy
+        defaults = {} if sensor_timeout is None else {"sensor_timeout": sensor_timeout}
         self.config = cfg = (config.check() if config is not None
-                             else FolagaConfig.from_params(rospy.get_param))
+                             else FolagaConfig.from_params(rospy.get_param, defaults))
         self.origin = None if origin is None else (float(origin[0]), float(origin[1]))
         self.pd = pd if pd is not None else HeadingPD(cfg.kp, cfg.kd)
         self.ekf = ekf if ekf is not None else HeadingEKF(compass_sigma=cfg.compass_sigma)
@@ -354,6 +388,9 @@ class FolagaROS:
 
         self._lock = threading.Lock()
         self._heading_t: Optional[float] = None   # ROS time of the last compass reading
+        self._heading_wall = time.monotonic()     # and wall time (see _check_compass)
+        self._heading_new = False                 # a compass reading since the last observe()
+        self._compass_lost = False                # silent for sensor_timeout: stopped
         self._depth: Optional[float] = None       # the last echosounder reading
         self._depth_t: Optional[float] = None     # its ROS time
         self._depth_wall = time.monotonic()       # and wall time (see _check_echosounder)
@@ -365,6 +402,7 @@ class FolagaROS:
         self._turn = 0.0
         self._thrust = 0.0
         self._stopped = False
+        self._surfacing = False                   # aborted with surface: dive pumps rise
         self._closed = False
         self._started_t: Optional[float] = None
         self._state_source: Optional[Callable[[], dict]] = None
@@ -375,6 +413,8 @@ class FolagaROS:
         self.pub_forward = rospy.Publisher(cfg.topic_forward, ros.Float64, queue_size=10)
         self.pub_loc = rospy.Publisher(cfg.topic_loc_heading, ros.Float64MultiArray,
                                        queue_size=10)
+        self.pub_dive = (rospy.Publisher(cfg.topic_dive, ros.Float64, queue_size=10)
+                         if cfg.topic_dive else None)
         self.pub_state = rospy.Publisher(cfg.topic_state, ros.String, queue_size=10, latch=True)
         # every observation handed to the supervisor, so that a bag replays it exactly
         self.pub_observation = rospy.Publisher(cfg.topic_observation, ros.Float64MultiArray,
@@ -405,10 +445,18 @@ class FolagaROS:
         if not math.isfinite(reading):
             return
         with self._lock:
-            dt = 0.0 if self._heading_t is None else now - self._heading_t
-            heading, rate = self.ekf.update(reading, max(0.0, dt))
+            gap = None if self._heading_t is None else now - self._heading_t
+            if gap is not None and gap > self.config.sensor_timeout:
+                self.ekf.reset()  # a rate from before a long silence means nothing now
+                gap = None
+            heading, rate = self.ekf.update(reading, 0.0 if gap is None else max(0.0, gap))
             self._heading_t = now
+            self._heading_wall = time.monotonic()
+            self._heading_new = True
+            back, self._compass_lost = self._compass_lost, False
         self.pub_loc.publish(self._ros.Float64MultiArray(data=[heading, rate]))
+        if back:
+            self._event(now, "compass_back", "the compass reads again: steering resumes")
 
     def _on_echosounder(self, msg) -> None:
         now = self._rospy.get_time()
@@ -444,11 +492,13 @@ class FolagaROS:
 
     def _on_control(self, _event=None) -> None:
         """The PD law at the control rate: publish turn and thrust (nothing in manual)."""
-        self._check_echosounder(self._rospy.get_time())
+        now = self._rospy.get_time()
+        self._check_echosounder(now)
+        self._check_compass(now)
         with self._lock:
             if self._manual or self._closed or self._command is None:
                 return
-            turn, thrust = self._law()
+            turn, thrust = self._law(now)
         self._publish(turn, thrust)
 
     def _on_state_timer(self, _event=None) -> None:
@@ -461,16 +511,21 @@ class FolagaROS:
 
     def observe(self) -> Observation:
         """ROS time; the echosounder's reading when one came since the last call and it is
-        fresh (else None); the EKF heading; the manual flag; east/north from the latest GPS
-        fix when the origin is known."""
+        fresh (else None); the EKF heading when a compass reading came since the last call
+        (else None: a reading counts once, so a silent compass shows as missing headings);
+        the manual flag; east/north from the latest GPS fix when the origin is known."""
         now = self._rospy.get_time()
         self._check_echosounder(now)
+        self._check_compass(now)
         with self._lock:
             depth = None
             if self._depth_new and not self._silent:
                 depth = self._depth
             self._depth_new = False
-            heading = self.ekf.heading if self.ekf.started else None
+            heading = None
+            if self._heading_new and not self._compass_lost and self.ekf.started:
+                heading = self.ekf.heading
+            self._heading_new = False
             manual = self._manual
             fix = self._fix
         east = north = None
@@ -485,12 +540,21 @@ class FolagaROS:
 
     def command(self, command: Command) -> None:
         """Steer for ``command`` until the next one; ``done``/``abort`` stop (thrust 0, turn 0),
-        published at once. Nothing is published while manual is on. The state source, if any,
-        is read here (in the caller's thread) and published when a firing happened."""
+        published at once, and ``abort`` with ``surface`` also sets the dive pumps to
+        ``~surface_dive`` on ``~topic_dive``. Nothing is published while manual is on. The
+        state source, if any, is read here (in the caller's thread) and published when a
+        firing happened, and before the first command (the watchdog's first heartbeat comes
+        before any thrust)."""
+        now = self._rospy.get_time()
+        with self._lock:
+            first = self._command is None
+        if first:
+            self._capture_state(force=True)
         with self._lock:
             self._command = command
             self._stopped = bool(command.done or command.abort)
-            turn, thrust = self._law()
+            self._surfacing = bool(command.abort and command.surface)
+            turn, thrust = self._law(now)
             publish = self._stopped and not self._manual and not self._closed
         if publish:
             self._publish(turn, thrust)
@@ -508,29 +572,36 @@ class FolagaROS:
         self._state_source = source
 
     def wait_ready(self, timeout: Optional[float] = None) -> None:
-        """Wait (wall clock) until ROS time runs and the compass has been read.
+        """Wait (wall clock) until ROS time runs and both the compass and the echosounder
+        have been read.
 
         Raises
         ------
         FolagaError
-            Nothing within ``timeout`` (default ``~ready_timeout``) seconds.
+            Not all of them within ``timeout`` (default ``~ready_timeout``) seconds; the
+            message names what is missing.
         """
         rospy = self._rospy
         timeout = self.config.ready_timeout if timeout is None else timeout
         end = time.monotonic() + timeout
         while time.monotonic() < end and not rospy.is_shutdown():
             with self._lock:
-                ready = self.ekf.started and rospy.get_time() > 0
+                ready = (self.ekf.started and self._depth_t is not None
+                         and rospy.get_time() > 0)
             if ready:
                 self._await_recorders(min(3.0, max(0.0, end - time.monotonic())))
                 self._started_t = rospy.get_time()
-                self._depth_wall = time.monotonic()
+                self._depth_wall = self._heading_wall = time.monotonic()
                 return
             time.sleep(0.01)
-        what = "no ROS time (/clock)" if rospy.get_time() <= 0 else \
-            f"no compass reading on {self.config.topic_heading}"
-        raise FolagaError(f"the Folaga is not ready after {timeout:g} s: {what} (are its "
-                          "driver nodes running?)")
+        with self._lock:
+            missing = [] if rospy.get_time() > 0 else ["no ROS time (/clock)"]
+            if not self.ekf.started:
+                missing.append(f"no compass reading on {self.config.topic_heading}")
+            if self._depth_t is None:
+                missing.append(f"no echosounder reading on {self.config.topic_echosounder}")
+        raise FolagaError(f"the Folaga is not ready after {timeout:g} s: {', '.join(missing)} "
+                          "(are its driver nodes running?)")
 
     def _await_recorders(self, timeout: float) -> None:
         """Give whoever already subscribes to /gozone/observation (a ``rosbag record``) time
@@ -563,8 +634,10 @@ class FolagaROS:
             t.shutdown()
         for s in self._subs:
             s.unregister()
-        for p in (self.pub_turn, self.pub_forward, self.pub_loc, self.pub_state):
-            p.unregister()
+        for p in (self.pub_turn, self.pub_forward, self.pub_dive, self.pub_loc,
+                  self.pub_state, self.pub_observation):
+            if p is not None:
+                p.unregister()
 
     # -- internals ------------------------------------------------------------------------
 
@@ -582,20 +655,55 @@ class FolagaROS:
         """The last thrust published, [0, 1]."""
         return self._thrust
 
-    def _law(self) -> Tuple[float, float]:
-        """(turn, thrust) for the current command; the lock is held."""
+    @property
+    def compass_lost(self) -> bool:
+        """The compass has been silent for ``~sensor_timeout``: thrust and turn are 0."""
+        return self._compass_lost
+
+    def _law(self, now: float) -> Tuple[float, float]:
+        """(turn, thrust) for the current command at ROS time ``now``; the lock is held.
+
+        The estimate is the EKF's propagated from the last compass reading to ``now``; a
+        compass silent for ``~compass_gap`` stops the turn (no steering on a frozen
+        estimate), for ``~sensor_timeout`` the thrust too.
+        """
         cmd = self._command
-        if cmd is None or self._stopped:
+        if cmd is None or self._stopped or self._compass_lost:
             return 0.0, 0.0
         thrust = self.config.thrust(cmd.speed)
-        if cmd.heading is None or not self.ekf.started:
+        if cmd.heading is None or not self.ekf.started or self._heading_t is None:
             return 0.0, thrust
-        return self.pd(float(cmd.heading) % 360.0, self.ekf.heading, self.ekf.rate), thrust
+        age = max(0.0, now - self._heading_t)
+        if age > self.config.compass_gap:
+            return 0.0, thrust
+        estimate = (self.ekf.heading + self.ekf.rate * age) % 360.0
+        return self.pd(float(cmd.heading) % 360.0, estimate, self.ekf.rate), thrust
 
     def _publish(self, turn: float, thrust: float) -> None:
         self._turn, self._thrust = turn, thrust
         self.pub_turn.publish(self._ros.Float64(data=turn))
         self.pub_forward.publish(self._ros.Float64(data=thrust))
+        if self._surfacing and self.pub_dive is not None:
+            self.pub_dive.publish(self._ros.Float64(data=self.config.surface_dive))
+
+    def _check_compass(self, now: float) -> None:
+        """Stop (thrust 0, turn 0) and raise the event once when the compass has said
+        nothing for ``~sensor_timeout``."""
+        with self._lock:
+            since = self._heading_t if self._heading_t is not None else self._started_t
+            if since is None or self._compass_lost or \
+                    now - since <= self.config.sensor_timeout:
+                return
+            if self.clock.sim_time and time.monotonic() - self._heading_wall < _STARVED_WALL:
+                return  # as for the echosounder: a starved process, not a silent compass
+            self._compass_lost = True
+            stop = not (self._manual or self._closed or self._command is None)
+        if stop:
+            self._publish(0.0, 0.0)
+        self._event(now, "compass_silent",
+                    f"no reading on {self.config.topic_heading} for more than "
+                    f"{self.config.sensor_timeout:g} s: thrust and turn stopped, no heading "
+                    "reported")
 
     def _check_echosounder(self, now: float) -> None:
         """Raise the silence event once when the sounder has said nothing for the timeout."""
@@ -615,10 +723,10 @@ class FolagaROS:
     def _event(self, t: float, kind: str, message: str) -> None:
         with self._lock:
             self.events.append({"t": t, "kind": kind, "message": message})
-        if kind == "echosounder_silent":
+        if kind in ("echosounder_silent", "compass_silent"):
             self._rospy.logwarn(f"gozone: {message}")
 
-    def _capture_state(self) -> None:
+    def _capture_state(self, force: bool = False) -> None:
         source = self._state_source
         state = dict(source()) if source is not None else {}
         with self._lock:
@@ -634,7 +742,7 @@ class FolagaROS:
             self._state_json = text
             fired = firing is not None and firing != self._last_firing
             self._last_firing = firing
-        if fired and not self._closed:
+        if (fired or force) and not self._closed:
             self.pub_state.publish(self._ros.String(data=text))
 
 
