@@ -1,11 +1,284 @@
-"""``gozone`` subcommands of this topic; registered by :func:`gozone_runtime.cli.build_parser`.
+"""``gozone discover``: from a bathymetry to stable cycles and a mission (DESIGN 8 and 10).
 
-Each command is a function ``cmd_NAME(args, out) -> int`` (exit code) and may raise
-:class:`gozone_runtime.cli.UsageError` for bad input (exit 2).
+Registered by :func:`gozone_runtime.cli.build_parser`. ``cmd_discover(args, out)`` returns the
+exit code: 0 a mission (or its JSON), 1 no stable cycle found, 2 bad input.
 """
 
 from __future__ import annotations
 
+import argparse
+import math
+import os
+
+__all__ = ["register", "cmd_discover", "discover"]
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text}")
+    return v
+
+
+def _non_negative(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text}")
+    return v
+
+
+def _headings(text: str) -> tuple:
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated headings in degrees, got "
+                                         f"{text!r}") from None
+    if len(values) < 2 or not all(math.isfinite(v) and 0 <= v < 360 for v in values):
+        raise argparse.ArgumentTypeError(f"expected at least 2 headings in [0, 360), got "
+                                         f"{text!r}")
+    return values
+
+
+def _count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {n}")
+    return n
+
 
 def register(sub) -> None:
-    """Add this module's subcommands to the ``gozone`` parser's subparsers ``sub``."""
+    """Add ``discover`` to the ``gozone`` parser's subparsers ``sub``."""
+    c = sub.add_parser("discover", help="find stable cycles on a bathymetry and write a mission",
+                       description="Find the stable cycles of a bathymetry for isobaths and "
+                                   "heading lists (or search them), choose cycles that cover "
+                                   "an area, join them with transitions, write the mission.")
+    c.add_argument("bathymetry", metavar="BATHYMETRY",
+                   help="a survey: point file (east north depth), NetCDF or GeoTIFF grid")
+    c.add_argument("--isobath", type=_positive, nargs="+", action="extend", metavar="D",
+                   help="isobath depths, metres (repeatable; default: three round depths "
+                        "spread over the water)")
+    c.add_argument("--headings", type=_headings, nargs="+", action="extend",
+                   metavar="H1,H2,H3[,...]",
+                   help="heading lists, nautical degrees (repeatable; default: the lists of "
+                        "3 and 4 headings on the --lattice)")
+    c.add_argument("--lattice", type=_positive, default=45.0, metavar="DEG",
+                   help="degrees between the headings of the searched lists (default 45)")
+    c.add_argument("--area", metavar="F", help="polygon to cover, GeoJSON or WKT, mission "
+                   "metres (default: the whole navigable area)")
+    c.add_argument("--swath", type=_positive, default=20.0, metavar="W",
+                   help="sensor swath, full width, metres (default 20)")
+    c.add_argument("--speed", type=_positive, default=1.0, metavar="V",
+                   help="cruise speed, m/s (default 1.0)")
+    c.add_argument("--max-cycles", type=_count, default=6, metavar="N",
+                   help="cycles in the mission at most (default 6)")
+    c.add_argument("--min-side", type=_non_negative, default=40.0, metavar="M",
+                   help="drop cycles with a side shorter than this, metres (default 40)")
+    c.add_argument("--min-distance", type=_non_negative, default=30.0, metavar="M",
+                   help="drop cycles closer than this to a better one (Hausdorff distance "
+                        "of the tracks), metres (default 30)")
+    c.add_argument("--max-lap-factor", type=_positive, default=0.9, metavar="K",
+                   help="keep cycles whose lap factor is below this (default 0.9)")
+    c.add_argument("--min-depth", type=_non_negative, default=0.5, metavar="M",
+                   help="shallowest water a leg may cross, the mission's safety.min_depth "
+                        "(default 0.5)")
+    c.add_argument("--kriging", choices=["ordinary"], default=None,
+                   help="grid a point file by ordinary kriging (pykrige) instead of linear "
+                        "interpolation")
+    try:
+        from .executor import add_executor_options
+        add_executor_options(c)
+    except ImportError:  # pragma: no cover - the executor is part of the project
+        group = c.add_mutually_exclusive_group()
+        group.add_argument("--scheduler", metavar="ADDRESS")
+        group.add_argument("--workers", type=_count, metavar="K")
+    c.add_argument("-o", "--output", metavar="MISSION.yaml", help="write the mission here")
+    c.add_argument("--name", metavar="NAME", help="the mission's name (default: from -o or "
+                   "the bathymetry's file name)")
+    c.add_argument("--plot", metavar="F.png", help="draw the bathymetry, isobaths, cycles, "
+                   "capture regions and coverage")
+    c.add_argument("--json", action="store_true", help="print the discovery JSON")
+    c.set_defaults(run=cmd_discover)
+
+
+def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, swath=20.0,
+             speed=1.0, max_cycles=6, min_side=40.0, min_distance=30.0, max_lap_factor=0.9,
+             min_depth=0.5, map=map) -> dict:
+    """The whole discovery on a loaded bathymetry; returns the pieces the command reports.
+
+    Returns
+    -------
+    dict
+        ``{"candidates": [Cycle], "cycles": [Cycle] (chosen and joined), "transitions":
+        [dict], "coverage": dict, "area": geometry, "dropped": [Cycle]}``.
+    """
+    from discover.coverage import choose, covered_fraction, navigable_area
+    from discover.lapmap import Grid
+    from discover.search import SearchOptions, capture_arcs, search
+    from discover.transitions import connect
+
+    grid = Grid(bathy)
+    options = SearchOptions(isobaths=list(isobaths), heading_lists=heading_lists,
+                            lattice=lattice, min_depth=min_depth, max_lap_factor=max_lap_factor,
+                            min_side=min_side, min_distance=min_distance)
+    candidates = search(grid, options, map=map)
+    region = area if area is not None else navigable_area(grid, min_depth)
+    chosen, coverage = choose(candidates, region, swath, max_cycles=max_cycles)
+    for k, c in enumerate(chosen, start=1):
+        c.id = f"c{k}"
+    transitions = connect(grid, chosen, speed=speed, min_depth=min_depth)
+    # keep the cycles joined to the first one: a mission whose cycles cannot all be reached
+    # would not plan `survey all`
+    joined = {chosen[0].id} if chosen else set()
+    changed = True
+    while changed:
+        changed = False
+        for t in transitions:
+            if t["from_cycle"] in joined and t["to_cycle"] not in joined:
+                joined.add(t["to_cycle"])
+                changed = True
+    dropped = [c for c in chosen if c.id not in joined]
+    kept = [c for c in chosen if c.id in joined]
+    transitions = [t for t in transitions if t["from_cycle"] in joined]
+    if dropped:
+        coverage = dict(coverage)
+        coverage["fraction"] = covered_fraction(kept, region, swath)
+        coverage["covered"] = coverage["fraction"] * coverage["area"]
+    capture_arcs(grid, kept, min_depth)
+    return {"candidates": candidates, "cycles": kept, "transitions": transitions,
+            "coverage": coverage, "area": region, "dropped": dropped, "grid": grid}
+
+
+def cmd_discover(args, out) -> int:
+    from discover.coverage import read_area
+    from discover.mission_writer import mission_text, relative_bathymetry, write_mission
+    from discover.search import default_isobaths
+    from reasoning import load_mission
+    from vehicles.bathymetry import Bathymetry
+
+    from .cli import EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, UsageError
+
+    if not os.path.exists(args.bathymetry):
+        raise UsageError(f"{args.bathymetry}: no such file")
+    bathy = Bathymetry.load(args.bathymetry, kriging=args.kriging)
+    isobaths = args.isobath or default_isobaths(bathy, args.min_depth)
+    for d in isobaths:
+        if d <= args.min_depth:
+            raise UsageError(f"isobath {d:g} m is not deeper than --min-depth "
+                             f"{args.min_depth:g} m: a vehicle could not fly it safely")
+    if not isobaths:
+        raise UsageError(f"{args.bathymetry}: no water deeper than {args.min_depth:g} m")
+    if args.headings:
+        from discover.search import why_excluded
+        for hl in args.headings:
+            why = why_excluded(hl)
+            if why:
+                raise UsageError(f"--headings {','.join(f'{h:g}' for h in hl)}: {why}")
+    if args.lattice > 180:
+        raise UsageError(f"--lattice {args.lattice:g}: at most 180 degrees")
+    area = read_area(args.area) if args.area else None
+    name = args.name or os.path.splitext(os.path.basename(args.output or args.bathymetry))[0]
+
+    def run(mapper):
+        return discover(bathy, isobaths=isobaths, heading_lists=args.headings,
+                        lattice=args.lattice, area=area, swath=args.swath, speed=args.speed,
+                        max_cycles=args.max_cycles, min_side=args.min_side,
+                        min_distance=args.min_distance, max_lap_factor=args.max_lap_factor,
+                        min_depth=args.min_depth, map=mapper)
+
+    if args.scheduler or args.workers:
+        from .executor import open_executor_from_args
+        with open_executor_from_args(args) as ex:
+            found = run(ex.map)
+    else:
+        found = run(map)
+    cycles, transitions, coverage = found["cycles"], found["transitions"], found["coverage"]
+
+    written = None
+    if args.output and cycles:
+        text = mission_text(
+            cycles, transitions, name=name, speed=args.speed, min_depth=args.min_depth,
+            bathymetry=relative_bathymetry(args.bathymetry, args.output),
+            origin=getattr(bathy, "origin", None),
+            comment=[f"Written by gozone discover from {os.path.basename(args.bathymetry)}: "
+                     f"isobaths {', '.join(f'{d:g}' for d in isobaths)} m, swath "
+                     f"{args.swath:g} m, {len(found['candidates'])} stable cycles found, "
+                     f"{len(cycles)} chosen.",
+                     "Zones are bounce points; stability: is what discovery measured, not a "
+                     "proof (see gozone certify)."])
+        try:
+            write_mission(args.output, text)
+        except OSError as exc:
+            raise UsageError(f"{args.output}: cannot write the mission: "
+                             f"{exc.strerror or exc}") from None
+        try:  # what we write must load: anything else is our bug
+            load_mission(args.output)
+        except Exception as exc:  # pragma: no cover - a writer bug
+            out.text(f"gozone: internal error: the written mission does not load: {exc}")
+            return EXIT_INTERNAL
+        written = args.output
+    if args.plot:
+        from discover.plot import plot_discovery
+        try:
+            plot_discovery(args.plot, bathy, found, isobaths, args.swath)
+        except OSError as exc:
+            raise UsageError(f"{args.plot}: cannot write the plot: {exc.strerror or exc}") \
+                from None
+
+    status = "ok" if cycles else "no_cycles"
+    if args.json:
+        doc = {"status": status, "cycles": [c.to_dict(args.speed) for c in cycles],
+               "transitions": [_transition_dict(t) for t in transitions],
+               "coverage": {k: (round(v, 6) if isinstance(v, float) else v)
+                            for k, v in coverage.items()},
+               "isobaths": list(isobaths), "candidates": len(found["candidates"]),
+               "mission": written}
+        if args.plot:
+            doc["plot"] = args.plot
+        out.json(doc)
+    else:
+        _print(out, args, found, isobaths, written)
+    return EXIT_OK if cycles else EXIT_NEGATIVE
+
+
+def _transition_dict(t: dict) -> dict:
+    return {"from": t["from"], "to": t["to"], "heading": round(t["heading"], 3),
+            "elapsed": round(t["elapsed"], 1), "landing": [round(v, 2) for v in t["landing"]],
+            "miss": round(t["miss"], 2)}
+
+
+def _print(out, args, found, isobaths, written) -> None:
+    cycles = found["cycles"]
+    cov = found["coverage"]
+    out.text(f"{args.bathymetry}: isobaths {', '.join(f'{d:g}' for d in isobaths)} m: "
+             f"{len(found['candidates'])} stable cycles found, {len(cycles)} chosen")
+    if not cycles:
+        out.text("no stable cycle found: try other isobaths (--isobath), heading lists "
+                 "(--headings, --lattice) or a smaller --min-side")
+        return
+    out.text("")
+    out.text("cycle  isobath  headings            lap factor  capture m  perimeter m  lap s")
+    out.text("-----  -------  ------------------  ----------  ---------  -----------  -----")
+    for c in cycles:
+        heads = ",".join(f"{h:g}" for h in c.headings)
+        out.text(f"{c.id:<5}  {c.isobath:>7g}  {heads:<18}  {c.lap_factor:>10.3f}  "
+                 f"{c.capture_radius:>9.1f}  {c.perimeter:>11.0f}  {c.period(args.speed):>5.0f}")
+    for c in found["dropped"]:
+        out.text(f"dropped {c.id}: no transition joins it to the others")
+    out.text("")
+    out.text(f"transitions: {len(found['transitions'])}")
+    out.text(f"coverage: {100 * cov['fraction']:.1f}% of {cov['area'] / 1e4:.2f} ha "
+             f"with a {cov['swath']:g} m swath")
+    if written:
+        out.text(f"wrote {written}")
+    if args.plot:
+        out.text(f"plot: {args.plot}")

@@ -1,0 +1,342 @@
+"""Stable cycles: the fixed points of a lap map, their lap factor and their capture region.
+
+:func:`fixed_points` samples the lap map ``G`` of a heading list along every component of an
+isobath (one start per ``spacing`` metres of arc), brackets the points where ``G(s) - s``
+changes sign going down on a continuous branch (every start of the bracket bounces on the same
+components in the same directions), refines them by bisection, and keeps those whose lap factor
+``|G'(s)|`` (a central difference) is below ``max_lap_factor``: a downward crossing with
+``|G'| < 1`` is exactly an attracting fixed point.
+
+:func:`measure_capture` then measures, for each zone of a cycle (its bounce points), the largest
+disc of starts from which the vehicle, flying the cycle's legs as the mission says (each leg
+ends on a crossing of the isobath in its own direction), converges to the cycle: the cycle's
+``capture_radius`` is the smallest of these radii. It also keeps the arcs of the isobath whose
+starts converge (the capture region drawn by ``--plot``).
+
+Examples
+--------
+A bay whose 5 m isobath is a triangle with rounded corners: the heading list 90, 210, 330
+closes on it and contracts.
+
+>>> import numpy as np
+>>> from vehicles.bathymetry import Bathymetry
+>>> from discover.lapmap import Isobath
+>>> from discover.synthetic import polygon_bottom
+>>> tri = polygon_bottom([(0, 0), (400, 0), (150, 350)], bounds=(-60, -60, 460, 410),
+...                      resolution=4.0)
+>>> iso = Isobath(tri, 5.0)
+>>> found = fixed_points(iso, (60.0, 180.0, 300.0))
+>>> len(found), found[0].lap_factor < 1
+(1, True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import numpy as np
+
+from .lapmap import GOING, Isobath, lap
+
+__all__ = ["Cycle", "fixed_points", "measure_capture"]
+
+
+@dataclass
+class Cycle:
+    """A closed cycle of bounces on one isobath.
+
+    Attributes
+    ----------
+    isobath : float
+        Metres.
+    headings : tuple of float
+        The heading list; leg ``k`` holds ``headings[k]`` from ``bounces[k]`` to
+        ``bounces[k + 1]`` (the last one back to ``bounces[0]``).
+    bounces : numpy.ndarray, shape (n, 2)
+        East, north of each zone (a bounce point on the isobath).
+    goings : tuple of int
+        Per leg, the crossing that ends it: +1 deeper, -1 shallower.
+    lap_factor : float
+        ``|G'|`` at the fixed point: a small error along the isobath is multiplied by it
+        each lap.
+    capture_radius : float
+        Metres: from anywhere within this distance of any zone, flying the cycle converges to
+        it (NaN until measured).
+    capture_arcs : list of numpy.ndarray
+        The isobath arcs whose starts converge (for plots).
+    id : str
+    """
+
+    isobath: float
+    headings: tuple
+    bounces: np.ndarray
+    goings: tuple
+    lap_factor: float
+    capture_radius: float = math.nan
+    capture_radii: tuple = ()
+    capture_arcs: list = field(default_factory=list)
+    id: str = ""
+    segs: tuple = ()  # the isobath segment of each zone (for the capture arcs)
+
+    @property
+    def sides(self) -> np.ndarray:
+        """Length of each leg, metres."""
+        b = np.asarray(self.bounces)
+        return np.hypot(*(np.roll(b, -1, axis=0) - b).T)
+
+    @property
+    def perimeter(self) -> float:
+        return float(self.sides.sum())
+
+    def period(self, speed: float) -> float:
+        """Seconds a lap takes at ``speed`` m/s (straight legs, turns not counted)."""
+        return self.perimeter / speed
+
+    @property
+    def track(self) -> np.ndarray:
+        """The closed track, its first point repeated at the end."""
+        b = np.asarray(self.bounces)
+        return np.vstack([b, b[:1]])
+
+    @property
+    def area(self) -> float:
+        """Area enclosed by the track (shoelace), square metres."""
+        b = np.asarray(self.bounces)
+        x, y = b[:, 0], b[:, 1]
+        return float(abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) / 2.0)
+
+    def to_dict(self, speed: float = 1.0) -> dict:
+        """The ``cycles`` entry of ``gozone discover --json`` (DESIGN 10)."""
+        return {"id": self.id, "isobath": self.isobath,
+                "headings": [float(h) for h in self.headings],
+                "bounces": [[round(float(e), 3), round(float(n), 3)] for e, n in self.bounces],
+                "goings": [GOING[g] for g in self.goings],
+                "lap_factor": round(float(self.lap_factor), 6),
+                "capture_radius": None if not math.isfinite(self.capture_radius)
+                else round(float(self.capture_radius), 3),
+                "period": round(self.period(speed), 3),
+                "perimeter": round(self.perimeter, 3)}
+
+
+def _starts(iso: Isobath, spacing: float):
+    """Global arc lengths of starts every ``spacing`` metres along each component, and the
+    index pairs of neighbouring starts (the closing pair of a closed component included)."""
+    s_all, comps, pairs = [], [], []
+    count = 0
+    for c, length in enumerate(iso.length):
+        if length < 4 * spacing:
+            continue
+        k = int(length // spacing)
+        if iso.closed[c]:
+            s = iso.comp_start[c] + np.arange(k) * (length / k)
+            idx = count + np.arange(k)
+            pairs.append(np.column_stack([idx, np.roll(idx, -1)]))
+        else:
+            s = iso.comp_start[c] + np.linspace(0.0, length, k + 1)
+            idx = count + np.arange(k + 1)
+            pairs.append(np.column_stack([idx[:-1], idx[1:]]))
+        s_all.append(s)
+        comps.append(np.full(len(s), c, dtype=np.intp))
+        count += len(s)
+    if not s_all:
+        return np.zeros(0), np.zeros(0, dtype=np.intp), np.zeros((0, 2), dtype=np.intp)
+    return np.concatenate(s_all), np.concatenate(comps), np.concatenate(pairs)
+
+
+class _LapMap:
+    """``G`` on global arc lengths, with the bounce signature used to tell branches apart."""
+
+    def __init__(self, iso: Isobath, headings: Sequence[float]):
+        self.iso = iso
+        self.headings = tuple(float(h) for h in headings)
+
+    def __call__(self, s: np.ndarray, comp: np.ndarray):
+        iso = self.iso
+        e, n, _ = iso.point(s)
+        r = lap(iso, self.headings, e, n)
+        ok = r.ok.copy()
+        seg = np.where(r.seg >= 0, r.seg, 0)
+        last = seg[:, -1]
+        s_end = np.where(ok, iso.param(last, r.east[:, -1], r.north[:, -1]), np.nan)
+        comp_seq = np.where(r.seg >= 0, iso.component[seg], -1)
+        ok &= comp_seq[:, -1] == comp
+        f = np.where(ok, iso.arc_diff(s_end, s, comp), np.nan)
+        signature = comp_seq * 4 + (r.going.astype(np.intp) + 1)
+        return f, ok, signature, r
+
+
+def fixed_points(iso: Isobath, headings: Sequence[float], *, spacing: Optional[float] = None,
+                 max_lap_factor: float = 1.0, continuity: float = 25.0) -> list:
+    """The attracting fixed points of the lap map of ``headings`` on ``iso``.
+
+    Parameters
+    ----------
+    iso : Isobath
+    headings : sequence of float
+        The heading list, nautical degrees.
+    spacing : float, optional
+        Metres of arc between starts; the grid's cell by default.
+    max_lap_factor : float
+        Keep fixed points with ``|G'|`` below this (1: every attracting one).
+    continuity : float
+        Two neighbouring starts are on one branch of the map only if each of their bounces
+        lies within ``continuity * spacing`` of the other's.
+
+    Returns
+    -------
+    list of Cycle
+        With ``capture_radius`` not yet measured (NaN).
+    """
+    spacing = float(spacing or iso.grid.cell)
+    s, comp, pairs = _starts(iso, spacing)
+    if not len(s):
+        return []
+    G = _LapMap(iso, headings)
+    f, ok, sig, r = G(s, comp)
+    i, j = pairs[:, 0], pairs[:, 1]
+    with np.errstate(invalid="ignore"):
+        brk = ok[i] & ok[j] & (f[i] > 0) & (f[j] <= 0) & (sig[i] == sig[j]).all(axis=1)
+        jump = np.hypot(r.east[i] - r.east[j], r.north[i] - r.north[j]).max(axis=1)
+    brk &= jump <= continuity * spacing
+    i, j = i[brk], j[brk]
+    if not len(i):
+        return []
+    c = comp[i]
+    lo = s[i]
+    width = iso.arc_diff(s[j], s[i], c)
+    t_lo, t_hi = np.zeros(len(i)), np.ones(len(i))
+    alive = np.ones(len(i), dtype=bool)
+    ref = sig[i]
+    for _ in range(26):  # 2^-26 of a start spacing
+        t = 0.5 * (t_lo + t_hi)
+        fm, okm, sm, _ = G(iso.arc_add(lo, t * width, c), c)
+        good = okm & (sm == ref).all(axis=1)
+        alive &= good
+        up = good & (fm > 0)
+        t_lo = np.where(up, t, t_lo)
+        t_hi = np.where(good & ~up, t, t_hi)
+    star = iso.arc_add(lo, 0.5 * (t_lo + t_hi) * width, c)
+    h = 0.25 * spacing
+    fp, okp, sp, _ = G(iso.arc_add(star, h, c), c)
+    fm, okm, smm, _ = G(iso.arc_add(star, -h, c), c)
+    f0, ok0, s0, r0 = G(star, c)
+    same = (sp == ref).all(axis=1) & (smm == ref).all(axis=1) & (s0 == ref).all(axis=1)
+    alive &= okp & okm & ok0 & same
+    with np.errstate(invalid="ignore"):
+        alive &= np.abs(f0) <= 0.05 * spacing
+        dG = 1.0 + (fp - fm) / (2 * h)
+    out = []
+    for k in np.nonzero(alive)[0]:
+        factor = abs(float(dG[k]))
+        if not factor < max_lap_factor:
+            continue
+        e0, n0, _ = iso.point(np.array([star[k]]))
+        pts = [(float(e0[0]), float(n0[0]))]
+        pts += [(float(r0.east[k, m]), float(r0.north[k, m])) for m in range(len(headings) - 1)]
+        goings = tuple(int(g) for g in r0.going[k])
+        e_, n_, seg0 = iso.point(np.array([star[k]]))
+        segs = (int(seg0[0]),) + tuple(int(v) for v in r0.seg[k, :len(headings) - 1])
+        out.append(Cycle(iso.depth, tuple(float(h) for h in headings), np.array(pts), goings,
+                         factor, segs=segs))
+    return out
+
+
+def _rotate(seq, k):
+    return tuple(seq[k:]) + tuple(seq[:k])
+
+
+def measure_capture(iso: Isobath, cycle: Cycle, *, max_radius: Optional[float] = None,
+                    rings: int = 16, angles: int = 24, tol: Optional[float] = None,
+                    laps: Optional[int] = None, arcs: bool = True) -> Cycle:
+    """Measure the capture radius (and the capture arcs) of ``cycle``; returns it, updated.
+
+    For each zone, starts on ``rings`` circles (``angles`` points each) up to ``max_radius``
+    fly the cycle's legs, from that zone on, for ``laps`` laps; the zone's radius is the
+    largest circle within which every start ends its last lap with every bounce within
+    ``tol`` of the cycle's. ``capture_radius`` is the smallest radius over the zones (0 when
+    a zone itself does not come back: the cycle is then not usable).
+
+    Parameters
+    ----------
+    max_radius : float, optional
+        Default: half the shortest side, at most 250 m.
+    tol : float, optional
+        Default: half a grid cell.
+    laps : int, optional
+        Default: enough laps for an error of ``max_radius`` to shrink below ``tol`` at the
+        cycle's lap factor, plus 3 (6 to 80).
+    """
+    b = np.asarray(cycle.bounces, dtype=float)
+    n = len(b)
+    tol = float(tol or 0.5 * iso.grid.cell)
+    max_radius = float(max_radius or min(0.5 * float(cycle.sides.min()), 250.0))
+    k = min(max(cycle.lap_factor, 0.02), 0.99)
+    if laps is None:
+        laps = int(np.clip(math.ceil(math.log(tol / max(max_radius, tol * 1.01)) / math.log(k))
+                           + 3, 6, 80))
+    radii = max_radius * np.arange(1, rings + 1) / rings
+    theta = np.linspace(0.0, 2 * np.pi, angles, endpoint=False)
+    per_zone = []
+    for z in range(n):
+        heads = _rotate(cycle.headings, z)
+        goes = _rotate(cycle.goings, z)
+        target = np.roll(b, -(z + 1), axis=0)  # bounce m of a lap from zone z
+        de = (radii[:, None] * np.sin(theta)[None, :]).ravel()
+        dn = (radii[:, None] * np.cos(theta)[None, :]).ravel()
+        e = np.concatenate([[b[z, 0]], b[z, 0] + de])
+        nn = np.concatenate([[b[z, 1]], b[z, 1] + dn])
+        res = lap(iso, heads, e, nn, laps=laps, goings=goes)
+        fe, fn = res.east[:, -n:], res.north[:, -n:]
+        with np.errstate(invalid="ignore"):
+            err = np.hypot(fe - target[:, 0], fn - target[:, 1]).max(axis=1)
+            conv = res.ok & (err <= tol)
+        if not conv[0]:
+            per_zone.append(0.0)
+            continue
+        ring_ok = conv[1:].reshape(rings, angles).all(axis=1)
+        bad = np.nonzero(~ring_ok)[0]
+        per_zone.append(float(radii[bad[0] - 1]) if len(bad) and bad[0] > 0 else
+                        (0.0 if len(bad) else float(radii[-1])))
+    cycle.capture_radii = tuple(per_zone)
+    cycle.capture_radius = float(min(per_zone))
+    if arcs:
+        cycle.capture_arcs = _capture_arcs(iso, cycle, tol, laps, 4 * max_radius)
+    return cycle
+
+
+def _capture_arcs(iso: Isobath, cycle: Cycle, tol: float, laps: int, window: float) -> list:
+    """Per zone, the isobath arc around it (within ``window``) whose starts converge."""
+    b = np.asarray(cycle.bounces, dtype=float)
+    n = len(b)
+    out = []
+    step = 0.5 * iso.grid.cell
+    for z in range(n):
+        if len(cycle.segs) != n:
+            break
+        seg = np.array([cycle.segs[z]])
+        c = iso.component[seg]
+        s0 = iso.param(seg, b[z:z + 1, 0], b[z:z + 1, 1])
+        offs = np.arange(-window, window + step, step)
+        s = iso.arc_add(np.full(len(offs), s0[0]), offs, np.full(len(offs), c[0]))
+        e, nn, _ = iso.point(s)
+        res = lap(iso, _rotate(cycle.headings, z), e, nn, laps=laps,
+                  goings=_rotate(cycle.goings, z))
+        target = np.roll(b, -(z + 1), axis=0)
+        with np.errstate(invalid="ignore"):
+            err = np.hypot(res.east[:, -n:] - target[:, 0],
+                           res.north[:, -n:] - target[:, 1]).max(axis=1)
+        conv = res.ok & (err <= tol)
+        mid = len(offs) // 2
+        if not conv[mid]:
+            continue
+        lo = mid
+        while lo > 0 and conv[lo - 1]:
+            lo -= 1
+        hi = mid
+        while hi < len(offs) - 1 and conv[hi + 1]:
+            hi += 1
+        out.append(np.column_stack([e[lo:hi + 1], nn[lo:hi + 1]]))
+    return out
+

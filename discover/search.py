@@ -1,0 +1,253 @@
+"""Search the stable cycles of a bathymetry: heading lists, isobaths, the report's filters.
+
+Given isobaths and heading lists (or a lattice of headings to build the lists from), the search
+finds every attracting fixed point of each list's lap map on each isobath
+(:func:`discover.cycles.fixed_points`), measures its capture radius, and filters the cycles as
+the report's task 5 does:
+
+1. cycles with a side shorter than ``min_side`` are dropped;
+2. cycles too close to a better one (Hausdorff distance between their tracks below
+   ``min_distance``; the better has the smaller lap factor) are dropped;
+3. at most the ``max_cycles`` largest (by enclosed area) are kept (the coverage choice of
+   :mod:`discover.coverage` picks among them instead when an area is to be covered).
+
+Cycles whose capture radius is below ``min_capture`` (a cycle sitting on a corner of the map,
+where nearby starts leave it) or whose lap factor is above ``max_lap_factor`` are not stable
+enough to fly and are dropped too.
+
+Heading lists from a lattice (``lattice`` degrees apart, lists of 3 and 4) skip what cannot
+close or is neutral: a heading repeated or reversed by the next leg (the vehicle comes back
+along the same line, every start a cycle of its own), and lists whose headings all lie within
+a half-plane (the legs could never close). Rotations of one list give the same cycles, so only
+the rotation that starts with its smallest heading is searched.
+
+The work is a list of independent tasks (one per isobath and first heading) handed to a
+``map`` callable: the builtin :func:`map` by default, or a Dask executor's ``map`` (see
+``gozone discover --workers``).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import itertools
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+
+from .cycles import Cycle, fixed_points, measure_capture
+from .lapmap import Grid, Isobath
+
+__all__ = ["SearchOptions", "heading_lists", "why_excluded", "search", "filter_cycles",
+           "default_isobaths", "capture_arcs"]
+
+
+@dataclass
+class SearchOptions:
+    """What to search and how to filter (metres, degrees).
+
+    Attributes
+    ----------
+    isobaths : sequence of float
+    heading_lists : sequence of sequence of float, optional
+        Explicit lists; None: build them from the lattice.
+    lattice : float
+        Degrees between lattice headings.
+    sizes : sequence of int
+        Lengths of lattice lists.
+    min_depth : float
+        Water shallower than this blocks a leg (the mission's ``safety.min_depth``).
+    spacing : float, optional
+        Metres of isobath between starts (default: the grid's cell).
+    max_lap_factor : float
+    min_side, min_distance, min_capture : float
+    max_cycles : int, optional
+    """
+
+    isobaths: Sequence[float] = ()
+    heading_lists: Optional[Sequence[Sequence[float]]] = None
+    lattice: float = 45.0
+    sizes: Sequence[int] = (3, 4)
+    min_depth: float = 0.5
+    spacing: Optional[float] = None
+    max_lap_factor: float = 0.9
+    min_side: float = 20.0
+    min_distance: float = 20.0
+    min_capture: Optional[float] = None
+    max_cycles: Optional[int] = None
+
+
+def why_excluded(headings: Sequence[float]) -> Optional[str]:
+    """Why a heading list cannot give a usable cycle, or None.
+
+    >>> why_excluded([0, 180, 90])
+    'legs 1 and 2 are opposite (0 and 180)'
+    >>> why_excluded([0, 45, 90])
+    'every heading lies within a half-plane: the legs cannot close'
+    >>> why_excluded([0, 120, 240]) is None
+    True
+    """
+    h = [float(v) % 360.0 for v in headings]
+    n = len(h)
+    if n < 2:
+        return "a cycle needs at least 2 headings"
+    for k in range(n):
+        a, b = h[k], h[(k + 1) % n]
+        d = (b - a) % 360.0
+        if min(d, 360.0 - d) < 1e-9:
+            return f"legs {k + 1} and {(k + 1) % n + 1} repeat heading {a:g}"
+        if abs(d - 180.0) < 1e-9:
+            return f"legs {k + 1} and {(k + 1) % n + 1} are opposite ({a:g} and {b:g})"
+    # the legs close only if the origin is inside the hull of the directions: no gap of
+    # 180 degrees or more between consecutive directions
+    s = sorted(h)
+    gaps = [(s[(i + 1) % n] - s[i]) % 360.0 for i in range(n)]
+    if max(gaps) >= 180.0 - 1e-9 and n > 2:
+        return "every heading lies within a half-plane: the legs cannot close"
+    return None
+
+
+def heading_lists(lattice: float = 45.0, sizes: Sequence[int] = (3, 4)) -> list:
+    """Heading lists on a lattice, one rotation of each, the excluded ones left out.
+
+    >>> len(heading_lists(90.0, (4,)))  # only 0, 90, 180, 270 and its mirror 0, 270, 180, 90
+    2
+    """
+    if not (0 < lattice <= 180):
+        raise ValueError(f"the heading lattice step must be in (0, 180] degrees, not {lattice}")
+    count = int(round(360.0 / lattice))
+    base = [round(k * 360.0 / count, 9) for k in range(count)]
+    out = []
+    for n in sizes:
+        for combo in itertools.product(range(count), repeat=n):
+            if combo[0] != min(combo):
+                continue
+            rot = min(combo[k:] + combo[:k] for k in range(n))
+            if rot != combo:
+                continue
+            hl = tuple(base[k] for k in combo)
+            if why_excluded(hl) is None:
+                out.append(hl)
+    return out
+
+
+def default_isobaths(bathymetry, min_depth: float = 0.5, count: int = 3) -> list:
+    """``count`` round isobaths spread over the water's depths (quartiles, to 0.5 m)."""
+    z = np.asarray(bathymetry.depths, dtype=float)
+    with np.errstate(invalid="ignore"):
+        water = z[np.isfinite(z) & (z > min_depth)]
+    if not len(water):
+        return []
+    qs = np.quantile(water, np.linspace(0, 1, count + 2)[1:-1])
+    levels = sorted({round(float(q) * 2) / 2 for q in qs if q > min_depth + 0.25})
+    return [v for v in levels if v > min_depth]
+
+
+# -- the tasks ---------------------------------------------------------------------------------
+
+_ISOBATHS: dict = {}
+
+
+def _isobath(grid: Grid, token: str, depth: float, min_depth: float) -> Isobath:
+    key = (token, float(depth), float(min_depth))
+    iso = _ISOBATHS.get(key)
+    if iso is None:
+        if len(_ISOBATHS) > 16:
+            _ISOBATHS.clear()
+        iso = _ISOBATHS[key] = Isobath(grid, depth, min_depth=min_depth)
+    return iso
+
+
+def grid_token(grid: Grid) -> str:
+    """A digest of the grid, so that worker processes can cache its isobaths."""
+    h = hashlib.blake2b(digest_size=12)
+    h.update(np.ascontiguousarray(grid.z).tobytes())
+    h.update(np.array([grid.x[0], grid.y[0], grid.dx, grid.dy]).tobytes())
+    return h.hexdigest()
+
+
+def search_task(grid: Grid, token: str, options: SearchOptions, task) -> list:
+    """One task: the stable cycles of some heading lists on one isobath (capture measured)."""
+    depth, lists = task
+    iso = _isobath(grid, token, depth, options.min_depth)
+    min_capture = options.min_capture if options.min_capture is not None else 2.0 * grid.cell
+    found = []
+    for hl in lists:
+        for c in fixed_points(iso, hl, spacing=options.spacing,
+                              max_lap_factor=options.max_lap_factor):
+            if float(c.sides.min()) < options.min_side:
+                continue
+            measure_capture(iso, c, arcs=False)
+            if c.capture_radius >= min_capture:
+                found.append(c)
+    return found
+
+
+def search(bathymetry, options: SearchOptions, map: Callable = map) -> list:
+    """Every stable cycle of ``bathymetry`` for ``options``, filtered (see the module).
+
+    Parameters
+    ----------
+    bathymetry : Bathymetry or Grid
+    options : SearchOptions
+    map : callable
+        ``map(fn, items)`` returning the results in order: the builtin, or a Dask
+        executor's.
+
+    Returns
+    -------
+    list of Cycle
+        Best lap factor first, with ids ``c1``, ``c2``, ... in that order.
+    """
+    grid = bathymetry if isinstance(bathymetry, Grid) else Grid(bathymetry)
+    lists = options.heading_lists
+    if lists is None:
+        lists = heading_lists(options.lattice, options.sizes)
+    else:
+        lists = [tuple(float(h) % 360.0 for h in hl) for hl in lists]
+    groups: dict = {}
+    for hl in lists:
+        groups.setdefault(hl[0], []).append(hl)
+    tasks = [(float(d), groups[h]) for d in options.isobaths for h in sorted(groups)]
+    fn = functools.partial(search_task, grid, grid_token(grid), options)
+    cycles = [c for part in map(fn, tasks) for c in part]
+    cycles = filter_cycles(cycles, min_distance=options.min_distance,
+                           max_cycles=options.max_cycles)
+    for k, c in enumerate(cycles, start=1):
+        c.id = f"c{k}"
+    return cycles
+
+
+def capture_arcs(bathymetry, cycles: Sequence[Cycle], min_depth: float = 0.5) -> None:
+    """Fill in the capture arcs of ``cycles`` (for plots); measured again, in place."""
+    grid = bathymetry if isinstance(bathymetry, Grid) else Grid(bathymetry)
+    token = grid_token(grid)
+    for c in cycles:
+        measure_capture(_isobath(grid, token, c.isobath, min_depth), c, arcs=True)
+
+
+def filter_cycles(cycles: Sequence[Cycle], *, min_side: float = 0.0, min_distance: float = 0.0,
+                  max_cycles: Optional[int] = None) -> list:
+    """The report's filters: sides too short, cycles too close to a better one, the largest.
+
+    Returns the kept cycles, best (smallest) lap factor first; with ``max_cycles``, the
+    largest by enclosed area among them, still in that order.
+    """
+    import shapely
+
+    kept: list = []
+    tracks: list = []
+    for c in sorted(cycles, key=lambda c: (c.lap_factor, -c.capture_radius)):
+        if float(c.sides.min()) < min_side:
+            continue
+        line = shapely.LineString(c.track)
+        if any(line.hausdorff_distance(t) < min_distance for t in tracks):
+            continue
+        kept.append(c)
+        tracks.append(line)
+    if max_cycles is not None and len(kept) > max_cycles:
+        big = sorted(kept, key=lambda c: -c.area)[:max_cycles]
+        kept = [c for c in kept if any(c is b for b in big)]
+    return kept
