@@ -2,11 +2,13 @@
 
 (PNML is :mod:`petri.pnml`, on the net's :meth:`~petri.mission_net.MissionNet.to_ptnet`.)
 
-TINA's textual format (the ``.net`` files of the TINA toolbox, ``tina -help``)::
+TINA's textual format (the ``.net`` files of the TINA toolbox, ``tina -help``), in integer
+time, the unit said in the first comment::
 
+    # Go-Zone mission net ty_colo_net: time unit 1 s (interval bounds are integers of that unit)
     net ty_colo_net
     pl s1_a1_b1 (1)
-    tr arrive_1 [60,60] s1_a1_b1 -> s2_b1_c1_arming
+    tr arrive_1 [60,60] s1_a1_b1 -> s2_b1_c1_arming s2_b1_c1_clock
     tr timeout_1 [180,180] s1_a1_b1 -> abort
 
 Names are written as they are when they are plain identifiers, in braces otherwise; an interval
@@ -21,9 +23,11 @@ import shutil
 import subprocess
 from typing import Optional
 
+from reasoning.errors import GozoneError
+
 from .mission_net import MissionNet
 
-__all__ = ["tina_text", "dot_text", "render_svg", "dot_available"]
+__all__ = ["tina_text", "tina_scale", "ExportError", "dot_text", "render_svg", "dot_available"]
 
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_']*\Z")
 
@@ -34,18 +38,67 @@ def _tina_name(name: str) -> str:
     return "{" + name.replace("\\", "\\\\").replace("}", "\\}").replace("{", "\\{") + "}"
 
 
-def _num(x: float) -> str:
-    return f"{x:.6f}".rstrip("0").rstrip(".") if x != int(x) else str(int(x))
+class ExportError(GozoneError):
+    """A net that cannot be written in a format (bad input: exit 2)."""
+
+
+def tina_scale(net: MissionNet, finest: int = 3) -> tuple[int, bool]:
+    """The time unit of the TINA export: ``10**-k`` s for the least ``k <= finest`` that makes
+    every finite bound an integer, and whether the bounds had to be rounded outward to
+    ``10**-finest`` s (earliest down, latest up) because none does.
+
+    >>> from reasoning.plan import Plan
+    >>> from petri.mission_net import build_mission_net
+    >>> p = Plan.from_dict({"query": "q", "start": "a", "steps": [{"from": "a", "to": "b",
+    ...     "kind": "leg", "cycle": None, "lap": None, "heading": 0, "cost": 1,
+    ...     "until": {"elapsed": 131.25}}]})
+    >>> tina_scale(build_mission_net(p))
+    (2, False)
+    """
+    bounds = [b for t in net.transitions.values() for b in t.interval if math.isfinite(b)]
+    bounds += [t.guard.seconds for t in net.transitions.values()
+               if hasattr(t.guard, "seconds")]
+    for k in range(finest + 1):
+        f = 10 ** k
+        if all(abs(b * f - round(b * f)) <= 1e-9 * max(1.0, abs(b * f)) for b in bounds):
+            return k, False
+    return finest, True
 
 
 def tina_text(net: MissionNet) -> str:
-    """The net in TINA's ``.net`` format, with each transition's static interval."""
-    lines = [f"net {_tina_name(net.name)}"]
+    """The net in TINA's ``.net`` format, each transition with its static interval in integer
+    time (TINA's grammar takes unsigned integer bounds): the time unit, ``10**-k`` s, is said
+    in a comment, and so is an outward rounding when the bounds are finer than a millisecond.
+
+    Raises
+    ------
+    ExportError
+        For an empty interval (earliest after latest), which TINA cannot express.
+    """
+    for t in net.transitions.values():
+        lo, hi = t.interval
+        if lo > hi or lo < 0 or not math.isfinite(lo):
+            raise ExportError(f"transition {t.id}: interval [{lo:g}, {hi:g}] is empty or "
+                              "negative; TINA cannot express it")
+    k, rounded = tina_scale(net)
+    f = 10 ** k
+    unit = "1 s" if k == 0 else f"{10.0 ** -k:g} s"
+    lines = [f"# Go-Zone mission net {net.name}: time unit {unit} "
+             f"(interval bounds are integers of that unit)"]
+    if rounded:
+        lines.append("# bounds finer than that unit were rounded outward (earliest down, "
+                     "latest up)")
+    lines.append(f"net {_tina_name(net.name)}")
     for p in net.places.values():
         lines.append(f"pl {_tina_name(p.id)}" + (f" ({p.tokens})" if p.tokens else ""))
     for t in net.transitions.values():
         lo, hi = t.interval
-        interval = f"[{_num(lo)},w[" if math.isinf(hi) else f"[{_num(lo)},{_num(hi)}]"
+        a = math.floor(lo * f + 1e-9) if rounded else round(lo * f)
+        if math.isinf(hi):
+            interval = f"[{a},w["
+        else:
+            b = math.ceil(hi * f - 1e-9) if rounded else round(hi * f)
+            interval = f"[{a},{b}]"
 
         def arcs(d):
             return " ".join(_tina_name(p) + (f"*{w}" if w != 1 else "") for p, w in d.items())

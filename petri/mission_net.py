@@ -334,20 +334,34 @@ def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
         net.initial_action = Finish()
         return net
 
-    if steps[0].source != plan.start:
+    clocked = safety.max_duration is not None  # an endurance clock runs all mission long
+    env = {"endurance": 1} if clocked else {}
+
+    def entry_tokens(k: int, st: PlanStep) -> dict:
+        base = f"s{num(k)}_{st.source}_{st.target}"
+        if isinstance(st.until, Crosses):
+            return {base + "_arming": 1, base + "_clock": 1}
+        return {base: 1}
+
+    starts = steps[0].source == plan.start
+    if not starts:
         net.add_place(NetPlace("stranded_0", 1, "stranded", 0, plan.start, steps[0].source))
+    first_tokens = entry_tokens(1, steps[0]) if starts else {}
     for i, s in enumerate(steps, 1):
         base = f"s{num(i)}_{s.source}_{s.target}"
-        tokens = 1 if i == 1 and steps[0].source == plan.start else 0
         forbidden = s.target in avoid or (i > 1 and s.source in avoid)
+        info = (i, s.source, s.target, s.lap, s.cycle)
         if isinstance(s.until, Crosses):
-            net.add_place(NetPlace(base + "_arming", tokens, "arming", i, s.source, s.target,
-                                   s.lap, s.cycle))
-            net.add_place(NetPlace(base, 0, "step", i, s.source, s.target, s.lap, s.cycle))
+            net.add_place(NetPlace(base + "_arming", first_tokens.get(base + "_arming", 0),
+                                   "arming", *info))
+            net.add_place(NetPlace(base, 0, "step", *info))
+            net.add_place(NetPlace(base + "_clock", first_tokens.get(base + "_clock", 0),
+                                   "clock", *info))
+            net.add_place(NetPlace(base + "_late", 0, "late", *info))
             if forbidden:
                 net.forbidden.update({base + "_arming", base})
         else:
-            net.add_place(NetPlace(base, tokens, "step", i, s.source, s.target, s.lap, s.cycle))
+            net.add_place(NetPlace(base, first_tokens.get(base, 0), "step", *info))
             if forbidden:
                 net.forbidden.add(base)
         if i < len(steps) and steps[i].source != s.target:
@@ -355,69 +369,91 @@ def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
                                    steps[i].source))
     net.add_place(NetPlace("done", 0, "done"))
     net.add_place(NetPlace("abort", 0, "abort"))
+    if clocked:
+        d = safety.max_duration
+        net.add_place(NetPlace("endurance", 1, "endurance"))
+        net.add_place(NetPlace("overdue", 0, "overdue"))
+        net.add_transition(NetTransition("max_duration", {"endurance": 1}, {"overdue": 1},
+                                         (d, d), MissionTime(d), None, "clock", 0))
+
+    def add(tid, inputs, outputs, interval, guard, action, role, i, fault=None):
+        net.add_transition(NetTransition(tid, inputs, outputs, interval, guard, action, role,
+                                         i, fault))
 
     for i, s in enumerate(steps, 1):
-        base = f"s{num(i)}_{s.source}_{s.target}"
+        n = num(i)
+        base = f"s{n}_{s.source}_{s.target}"
         expected = _expected(s, plan)
         t_out = s.timeout if s.timeout is not None else factor * expected
         key = (s.source, s.target)
         measure = measure_name(key) if key in referenced else None
         if i < len(steps):
             nxt = steps[i]
-            after = entry(i + 1, nxt) if nxt.source == s.target else f"stranded_{num(i)}"
+            after = (entry_tokens(i + 1, nxt) if nxt.source == s.target
+                     else {f"stranded_{n}": 1})
             action: Action = Steer(nxt.heading, speed, measure)
         else:
-            after, action = "done", Finish(measure)
+            after, action = {"done": 1}, Finish(measure)
+        final = env if i == len(steps) else {}
         u = s.until
-        if isinstance(u, Elapsed):
-            guard: Guard = AfterElapsed(u.seconds)
-            interval = (u.seconds, u.seconds)
-        elif isinstance(u, ElapsedAs):
-            guard = AfterMeasured(u.source, u.default)
-            if u.source in measured_bounds:
-                interval = measured_bounds[u.source]
-            elif u.default is not None:
-                interval = (u.default, u.default)
-            else:  # read before it is set: validation reports it; any time may do
-                interval = (0.0, t_out)
-        else:
-            interval = (0.0, math.inf)
+        if isinstance(u, Crosses):
+            # The step's clock (``_clock``) is untouched by the arming, so the timeout counts
+            # from the step's start, arming included; ``_late`` holds the expired clock until
+            # the token, wherever it is, goes to abort.
+            arming, clock, late = base + "_arming", base + "_clock", base + "_late"
             near = NearSide(u.depth, u.going, hysteresis, confirm)
-            net.add_transition(NetTransition(f"arm_{num(i)}", {base + "_arming": 1}, {base: 1},
-                                             (0.0, math.inf), near, None, "arm", i))
-            net.add_transition(NetTransition(f"timeout_{num(i)}_arming", {base + "_arming": 1},
-                                             {"abort": 1}, (t_out, t_out), Timeout(t_out),
-                                             SafeAbort(), "timeout", i))
-            guard = IsobathCrossing(u.depth, u.going, hysteresis, confirm)
-        net.add_transition(NetTransition(f"arrive_{num(i)}", {base: 1}, {after: 1}, interval,
-                                         guard, action, "arrive", i))
-        net.add_transition(NetTransition(f"timeout_{num(i)}", {base: 1}, {"abort": 1},
-                                         (t_out, t_out), Timeout(t_out), SafeAbort(), "timeout", i))
+            add(f"arm_{n}", {arming: 1}, {base: 1}, (0.0, math.inf), near, None, "arm", i)
+            add(f"arrive_{n}", {base: 1, clock: 1, **final}, after, (0.0, math.inf),
+                IsobathCrossing(u.depth, u.going, hysteresis, confirm), action, "arrive", i)
+            add(f"clock_{n}", {clock: 1}, {late: 1}, (t_out, t_out), Timeout(t_out), None,
+                "timeout", i)
+            add(f"timeout_{n}_arming", {arming: 1, late: 1, **env}, {"abort": 1}, (0.0, 0.0),
+                None, SafeAbort(), "timeout", i)
+            add(f"timeout_{n}", {base: 1, late: 1, **env}, {"abort": 1}, (0.0, 0.0), None,
+                SafeAbort(), "timeout", i)
+            for place, tag in ((arming, "_arming"), (base, "")):
+                _add_faults(add, f"fault_{n}{tag}", {place: 1, clock: 1}, env, i, safety,
+                            sensors, confirm, late={place: 1, late: 1})
+            bounds = (0.0, t_out)
+        else:
+            if isinstance(u, Elapsed):
+                guard: Guard = AfterElapsed(u.seconds)
+                interval = (u.seconds, u.seconds)
+            else:
+                guard = AfterMeasured(u.source, u.default)
+                if u.source in measured_bounds:
+                    interval = measured_bounds[u.source]
+                elif u.default is not None:
+                    interval = (u.default, u.default)
+                else:  # read before it is set: validation reports it; any time may do
+                    interval = (0.0, t_out)
+            add(f"arrive_{n}", {base: 1, **final}, after, interval, guard, action, "arrive", i)
+            add(f"timeout_{n}", {base: 1, **env}, {"abort": 1}, (t_out, t_out), Timeout(t_out),
+                SafeAbort(), "timeout", i)
+            _add_faults(add, f"fault_{n}", {base: 1}, env, i, safety, sensors, confirm)
+            bounds = interval
         if key not in measured_bounds:
-            lo, hi = interval
-            if isinstance(u, Crosses):
-                hi = t_out
+            lo, hi = bounds
             measured_bounds[key] = (lo, min(hi, t_out))
-
-        for place in ([base + "_arming", base] if isinstance(u, Crosses) else [base]):
-            _add_faults(net, place, i, safety, sensors, confirm)
 
     first = steps[0]
     net.initial_action = Steer(first.heading, speed)
     return net
 
 
-def _add_faults(net: MissionNet, place: str, step: int, safety: Safety, sensors: tuple,
-                confirm: int) -> None:
-    """The fault exits of one step place: each leads to ``abort`` with the safe action."""
-    faults: list[tuple[str, Guard]] = [
-        (f"{s}_lost", SensorLost(s, safety.sensor_timeout)) for s in sensors]
-    faults.append(("shallow", Shallow(safety.min_depth, confirm)))
-    if safety.max_duration is not None:
-        faults.append(("max_duration", MissionTime(safety.max_duration)))
-    tag = net.places[place]
-    head = f"fault_{place.split('_', 1)[0][1:]}" + ("_arming" if tag.role == "arming" else "")
-    for kind, guard in faults:
-        net.add_transition(NetTransition(f"{head}_{kind}", {place: 1}, {"abort": 1},
-                                         (0.0, math.inf), guard, SafeAbort(), "fault", step,
-                                         kind))
+def _add_faults(add, head: str, inputs: dict, env: dict, step: int, safety: Safety,
+                sensors: tuple, confirm: int, late: Optional[dict] = None) -> None:
+    """The fault exits of one step place (``inputs``: it and the step's clock): each leads to
+    ``abort`` with the safe action and takes every token of the step along (the endurance
+    clock ``env`` too), so that nothing is left to fire after it."""
+    for s in sensors:
+        add(f"{head}_{s}_lost", {**inputs, **env}, {"abort": 1}, (0.0, math.inf),
+            SensorLost(s, safety.sensor_timeout), SafeAbort(), "fault", step, f"{s}_lost")
+    add(f"{head}_shallow", {**inputs, **env}, {"abort": 1}, (0.0, math.inf),
+        Shallow(safety.min_depth, confirm), SafeAbort(), "fault", step, "shallow")
+    if safety.max_duration is not None:  # the endurance clock ran out: leave at once
+        add(f"{head}_max_duration", {**inputs, "overdue": 1}, {"abort": 1}, (0.0, 0.0), None,
+            SafeAbort(), "fault", step, "max_duration")
+        if late is not None:  # the step's own clock ran out at the same instant
+            add(f"{head}_max_duration_late", {**late, "overdue": 1}, {"abort": 1}, (0.0, 0.0),
+                None, SafeAbort(), "fault", step, "max_duration")

@@ -24,16 +24,15 @@ Both return a :class:`Report` whose :meth:`~Report.to_dict` is the validation JS
 
 from __future__ import annotations
 
-import heapq
 import math
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Optional
 
 from .explore import explore
 from .guards import AfterMeasured
-from .mission_net import MissionNet
+from .mission_net import AUX_ROLES, MissionNet
 from .ptnet import PtNet
+from .stateclass import TimeNet, earliest_latest, explore_classes
 
 __all__ = ["Report", "Defect", "validate_mission", "validate_ptnet", "validate_net"]
 
@@ -73,6 +72,8 @@ class Report:
     defects: list = field(default_factory=list)
     max_states: Optional[int] = None
     net: str = ""
+    hangs: list = field(default_factory=list)
+    limit: Optional[str] = None
 
     @property
     def status(self) -> str:
@@ -90,7 +91,8 @@ class Report:
                                      else list(self.dead_transitions)),
                 "duration": self.duration,
                 "defects": [d.to_dict() for d in self.defects], "complete": self.complete,
-                "max_states": self.max_states, "limit": getattr(self, "limit", None)}
+                "max_states": self.max_states, "limit": getattr(self, "limit", None),
+                "hangs": list(self.hangs)}
 
     def text(self) -> str:
         """The short report a person reads at a glance."""
@@ -101,14 +103,17 @@ class Report:
                  f"  states {self.states}, edges {self.edges}, deadlocks {self.deadlocks}, "
                  f"safe {_yes_no(self.safe)}, bound {self.bound}"]
         if self.kind == "mission":
-            lines.append(f"  done reachable: {'yes' if self.goal_reachable else 'NO'}; "
+            reach = {True: "yes", False: "NO", None: "not seen"}[self.goal_reachable]
+            lines.append(f"  done reachable: {reach}; "
                          f"avoided zones reachable: "
                          f"{', '.join(self.forbidden_reachable) or 'none'}")
             if self.duration is not None:
                 hi = self.duration["max"]
                 lines.append(f"  mission duration: {self.duration['min']:.1f} s to "
                              + ("unbounded" if hi is None else f"{hi:.1f} s"))
-        if self.dead_transitions:
+        if self.dead_transitions is None:
+            lines.append("  never fired: unknown (the search was cut short)")
+        elif self.dead_transitions:
             shown = self.dead_transitions[:8]
             more = len(self.dead_transitions) - len(shown)
             lines.append(f"  never fired: {' '.join(shown)}" + (f" (+{more} more)" if more else ""))
@@ -165,167 +170,195 @@ def _marking_text(marking: Optional[dict]) -> str:
     return ", ".join(p if n == 1 else f"{p}*{n}" for p, n in marking.items())
 
 
-def validate_mission(net: MissionNet, max_states: Optional[int] = None) -> Report:
-    """Explore a mission net with its intervals, guards and measured durations.
+def _time_net(net: MissionNet):
+    """The mission net as a :class:`~petri.stateclass.TimeNet`, with its data hooks."""
+    places = list(net.places)
+    at = {p: k for k, p in enumerate(places)}
+    trs = list(net.transitions.values())
+    tnet = TimeNet(places, [net.places[p].tokens for p in places],
+                   [(t.id, {at[p]: w for p, w in t.inputs.items()},
+                     {at[p]: w for p, w in t.outputs.items()}, t.interval[0], t.interval[1])
+                    for t in trs])
+    needs = [t.guard.variable if isinstance(t.guard, AfterMeasured) and t.guard.default is None
+             else None for t in trs]
+    writes = [getattr(t.action, "measure", None) for t in trs]
+    ends = [at[net.goal], at[net.abort]]
+
+    def allowed(k, data):
+        return needs[k] is None or needs[k] in data
+
+    def update(k, data):
+        return data | {writes[k]} if writes[k] and writes[k] not in data else data
+
+    def terminal(m):
+        return any(m[e] for e in ends)
+
+    return tnet, trs, at, dict(allowed=allowed, update=update, data=frozenset(),
+                               terminal=terminal)
+
+
+def _fault_gaps(net: MissionNet) -> list:
+    """(place, fault) pairs: a step place with no exit to abort for that fault."""
+    kinds = {t.fault for t in net.transitions.values() if t.fault}
+    kinds |= {"echosounder_lost", "shallow"}
+    if (net.safety or {}).get("max_duration") is not None:
+        kinds.add("max_duration")
+    gaps = []
+    for p in net.places.values():
+        if p.role not in ("step", "arming"):
+            continue
+        have = {t.fault for t in net.transitions.values()
+                if p.id in t.inputs and t.fault and net.abort in t.outputs}
+        gaps += [(p.id, k) for k in sorted(kinds - have)]
+    return gaps
+
+
+def validate_mission(net: MissionNet, max_states: Optional[int] = None, **limits) -> Report:
+    """Prove a mission net: the state class graph of its time Petri net
+    (:mod:`petri.stateclass`), the semantics the supervisor runs.
+
+    Sensor guards (isobath, near side, sensor lost, shallow) are the environment's choice:
+    anywhere inside their interval, or never; time-driven ones fire inside theirs. An
+    ``elapsed_as`` guard whose duration is not measured yet and has no default cannot fire
+    (nor can it in the supervisor). The duration bounds are the exact earliest and latest
+    dates of a firing that marks ``done`` (``max`` None: unbounded, when time can pass for
+    ever, or a cycle lies, on a path to ``done``).
 
     Parameters
     ----------
     net : MissionNet
     max_states : int, optional
-        Stop after this many states (the report is then ``incomplete``).
-
-    Raises
-    ------
-    ValueError
-        If the initial marking does not hold exactly one token (every mission net built from
-        a plan does).
+        Stop after this many state classes (the report is then ``incomplete``: it claims no
+        deadlock, safety, hang or never-fired verdict it did not see).
+    **limits
+        Accepted for the P/T explorer's budgets (``max_memory``); a mission's state classes
+        are bounded by ``max_states``.
     """
-    marked = [p.id for p in net.places.values() for _ in range(p.tokens)]
-    if len(marked) != 1:
-        raise ValueError(f"a mission net starts with one token; this one has {len(marked)}")
-    out: dict[str, list] = {p: [] for p in net.places}
-    for t in net.transitions.values():
-        if len(t.inputs) != 1 or any(w != 1 for w in t.inputs.values()) or \
-                sum(t.outputs.values()) != 1:
-            raise ValueError(f"transition {t.id}: a mission net moves one token at a time")
-        out[next(iter(t.inputs))].append(t)
-
     defects: list[Defect] = []
     for t in net.transitions.values():
         lo, hi = t.interval
         if lo > hi:
             defects.append(Defect("empty_interval", f"transition {t.id}: earliest {lo:g} s is "
                                                     f"after latest {hi:g} s; it can never fire"))
+    if defects:  # the net is not a time Petri net: nothing else can be said
+        return Report("mission", 0, 0, 0, None, None, None, 0, None, True, None, [], None,
+                      defects, max_states, net.name)
+    tnet, trs, at, hooks = _time_net(net)
+    g = explore_classes(tnet, max_states=max_states, **hooks)
+    complete = g.complete
+    places = tnet.places
+    goal_i, abort_i = at[net.goal], at[net.abort]
+    edges = sum(len(e) for e in g.succ)
 
-    start = (marked[0], frozenset())
-    index = {start: 0}
-    states = [start]
-    parent: list[Optional[tuple[int, str]]] = [None]
-    succ: list[list[tuple[int, float, float]]] = []
-    fired: set[str] = set()
-    edges = 0
-    deadlock_states: list[int] = []
-    unset_reported: set[str] = set()
-    complete = True
-    queue = deque([0])
-    while queue:
-        s = queue.popleft()
-        place, measured = states[s]
-        moves = []
-        candidates = []
-        for t in out[place]:
-            lo, hi = t.interval
-            if lo > hi:
-                continue
-            g = t.guard
-            if isinstance(g, AfterMeasured) and g.variable not in measured and g.default is None:
-                if t.id not in unset_reported:
-                    unset_reported.add(t.id)
-                    defects.append(Defect(
-                        "unset_duration", f"{t.id} waits as long as {g.source[0]} -> "
-                                          f"{g.source[1]} took, but that step has not run yet "
-                                          "(and there is no default)", _trace_of(parent, s)))
-                continue
-            candidates.append(t)
-        deadline = min((t.interval[1] for t in candidates if getattr(t.guard, "urgent", False)),
-                       default=math.inf)
-        for t in candidates:
-            lo, hi = t.interval
-            if lo > deadline:
-                continue
-            target = next(iter(t.outputs))
-            m = measured
-            measure = getattr(t.action, "measure", None)
-            if measure:
-                m = measured | {measure}
-            key = (target, m)
-            if key not in index:
-                if max_states is not None and len(states) >= max_states:
-                    complete = False
-                    continue
-                index[key] = len(states)
-                states.append(key)
-                parent.append((s, t.id))
-                queue.append(index[key])
-            moves.append((index[key], lo, min(hi, deadline)))
-            fired.add(t.id)
-            edges += 1
-        succ.append(moves)
-        if not moves and net.places[place].role not in ("done", "abort"):
-            deadlock_states.append(s)
-    while len(succ) < len(states):  # states left unexpanded when max_states was hit
-        succ.append([])
+    # unset durations: a guard waiting on a duration no firing has measured
+    reported: set[str] = set()
+    for k, (m, data, en, _) in enumerate(g.classes):
+        for x, t in enumerate(trs):
+            g_ = t.guard
+            if (isinstance(g_, AfterMeasured) and g_.default is None and x not in en
+                    and g_.variable not in data and x not in reported and tnet.enabled(m, x)):
+                reported.add(x)
+                defects.append(Defect(
+                    "unset_duration", f"{t.id} waits as long as {g_.source[0]} -> "
+                                      f"{g_.source[1]} took, but that step has not run yet "
+                                      "(and there is no default)", g.trace(k)))
 
-    deadlock_trace = _trace_of(parent, deadlock_states[0]) if deadlock_states else None
-    deadlock_marking = {states[deadlock_states[0]][0]: 1} if deadlock_states else None
-    for s in deadlock_states[:1]:
-        defects.append(Defect("deadlock", f"{len(deadlock_states)} state(s) where nothing can "
+    ends = hooks["terminal"]
+    dead = [k for k, (m, _, en, _) in enumerate(g.classes)
+            if g.expanded[k] and not en and not ends(m)]
+    deadlock_trace = g.trace(dead[0]) if dead else None
+    deadlock_marking = None
+    if dead:
+        m = g.classes[dead[0]][0]
+        deadlock_marking = {places[i]: n for i, n in enumerate(m) if n}
+        main = [p for p in deadlock_marking if net.places[p].role not in AUX_ROLES]
+        defects.append(Defect("deadlock", f"{len(dead)} state class(es) where nothing can "
                                           f"fire before done; the first at "
-                                          f"{states[s][0]}", deadlock_trace))
-    goal_states = [i for i, (p, _) in enumerate(states) if p == net.goal]
-    goal = bool(goal_states)
-    if not goal and complete:
+                                          f"{', '.join(main or deadlock_marking)}",
+                              deadlock_trace))
+    hang_places: list[str] = []
+    for k, (m, _, en, _) in enumerate(g.classes):
+        if g.expanded[k] and en and not ends(m) and g.time_can_diverge(k):
+            for i, n in enumerate(m):
+                p = places[i]
+                if n and net.places[p].role not in AUX_ROLES and p not in hang_places:
+                    hang_places.append(p)
+                    defects.append(Defect(
+                        "hang", f"place {p} can only be left on a sensor event (no timeout "
+                                "fires there): the vehicle could wait there for ever",
+                        g.trace(k)))
+    for p, kind in _fault_gaps(net):
+        defects.append(Defect("fault_not_handled", f"place {p}: a {kind.replace('_', ' ')} "
+                                                   "fault does not lead to abort"))
+    goal_classes = [k for k, c in enumerate(g.classes) if c[0][goal_i]]
+    goal = True if goal_classes else (False if complete else None)
+    if goal is False:
         defects.append(Defect("goal_unreachable", "no run of the net reaches done"))
-    forbidden = sorted({p for p, _ in states if p in net.forbidden})
+    forbidden = sorted({places[i] for m, *_ in g.classes for i, n in enumerate(m)
+                        if n and places[i] in net.forbidden})
     for p in forbidden[:1]:
-        first = next(i for i, (q, _) in enumerate(states) if q == p)
+        first = next(k for k, c in enumerate(g.classes) if c[0][at[p]])
         defects.append(Defect("forbidden_reachable",
-                              f"place {p} (an avoided zone) can be marked", _trace_of(parent, first)))
-    duration = _duration(succ, set(goal_states)) if goal else None
-    dead = [t for t in net.transitions if t not in fired]
-    return Report("mission", len(states), edges, len(deadlock_states), deadlock_trace,
-                  deadlock_marking, True, 1, dead, complete, goal, forbidden, duration,
-                  defects, max_states, net.name)
+                              f"place {p} (an avoided zone) can be marked", g.trace(first)))
+    bound = max((max(m) for m, *_ in g.classes), default=0)
+    duration = None
+    if goal and complete:
+        duration = _duration(g, tnet, goal_classes, goal_i, hooks, max_states)
+    fired = {trs[t].id for t in g.fired}
+    report = Report("mission", len(g.classes), edges, len(dead), deadlock_trace,
+                    deadlock_marking, (bound <= 1) if complete else None, bound,
+                    [t for t in net.transitions if t not in fired] if complete else None,
+                    complete, goal, forbidden, duration, defects, max_states, net.name)
+    report.hangs = hang_places
+    if not complete:
+        report.limit = f"stopped at {max_states} state classes"
+    return report
 
 
-def _trace_of(parent, s: int) -> list:
-    trace = []
-    while parent[s] is not None:
-        s, t = parent[s]
-        trace.append(t)
-    return trace[::-1]
-
-
-def _duration(succ, goals: set) -> dict:
-    """Least and greatest total time from state 0 to a goal state (max None: unbounded, when
-    a cycle lies on the way)."""
-    n = len(succ)
-    best = [math.inf] * n  # least time from the start, Dijkstra over the earliest dates
-    best[0] = 0.0
-    heap = [(0.0, 0)]
-    while heap:
-        d, s = heapq.heappop(heap)
-        if d > best[s]:
-            continue
-        for v, a, _ in succ[s]:
-            if d + a < best[v]:
-                best[v] = d + a
-                heapq.heappush(heap, (d + a, v))
-    least = min((best[g] for g in goals), default=math.inf)
-    # Greatest: longest path to a goal over the states that reach one; a cycle among them
-    # makes it unbounded. Iterative DFS gives children before parents.
-    order, mark, cyclic = [], [0] * n, False
-    stack = [(0, 0)]
-    mark[0] = 1
+def _duration(g, tnet, goal_classes, goal_i, hooks, max_states) -> Optional[dict]:
+    """Exact earliest and latest dates of reaching done (max None: unbounded)."""
+    preds: list[list[int]] = [[] for _ in g.classes]
+    for k, edges in enumerate(g.succ):
+        for _, j in edges:
+            preds[j].append(k)
+    co = set(goal_classes)
+    stack = list(goal_classes)
     while stack:
-        s, k = stack.pop()
-        if k < len(succ[s]):
-            stack.append((s, k + 1))
-            v = succ[s][k][0]
-            if mark[v] == 0:
-                mark[v] = 1
-                stack.append((v, 0))
-            elif mark[v] == 1:
+        k = stack.pop()
+        for j in preds[k]:
+            if j not in co:
+                co.add(j)
+                stack.append(j)
+    # a cycle among the classes that reach done makes the latest date unbounded
+    colour = {}
+    cyclic = False
+    for root in co:
+        if root in colour:
+            continue
+        colour[root] = 1
+        path = [(root, iter(g.succ[root]))]
+        while path and not cyclic:
+            k, it = path[-1]
+            nxt = next(it, None)
+            if nxt is None:
+                colour[k] = 2
+                path.pop()
+                continue
+            j = nxt[1]
+            if j not in co:
+                continue
+            if colour.get(j) == 1:
                 cyclic = True
-        else:
-            mark[s] = 2
-            order.append(s)
-    longest = [-math.inf] * n
-    for s in order:
-        if s in goals:
-            longest[s] = 0.0
-        for v, _, b in succ[s]:
-            if longest[v] > -math.inf:
-                longest[s] = max(longest[s], b + longest[v])
-    greatest = None if cyclic or longest[0] in (math.inf, -math.inf) else longest[0]
-    return {"min": None if math.isinf(least) else least, "max": greatest}
+            elif j not in colour:
+                colour[j] = 1
+                path.append((j, iter(g.succ[j])))
+        if cyclic:
+            break
+    keys = {g.classes[k] for k in co}
+    found = earliest_latest(tnet, lambda m: m[goal_i] > 0, keys, cyclic,
+                            max_states=None if max_states is None else 20 * max_states,
+                            **hooks)
+    if found is None:
+        return None
+    lo, hi = found
+    return {"min": float(lo), "max": None if hi == math.inf else float(hi)}

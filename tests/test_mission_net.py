@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from petri.explore import explore
-from petri.export import dot_available, dot_text, render_svg, tina_text
+from petri.export import ExportError, dot_available, dot_text, render_svg, tina_text
 from petri.guards import (AfterElapsed, AfterMeasured, Finish, IsobathCrossing, NearSide,
                           SafeAbort, Steer, Timeout)
 from petri.mission_net import MissionNet, build_mission_net
@@ -79,8 +79,16 @@ def test_guards_intervals_and_actions_follow_the_plan(ty_colo):
         u = s.to_dict()["until"]
         assert not isinstance(t.guard, str) and t.guard is not None
         timeout = net.transitions[t.id.replace("arrive", "timeout")]
-        assert isinstance(timeout.guard, Timeout) and isinstance(timeout.action, SafeAbort)
-        assert timeout.outputs == {"abort": 1}
+        assert isinstance(timeout.action, SafeAbort) and timeout.outputs == {"abort": 1}
+        if "crosses" in u:
+            # the step's clock runs from the step's start, through the arming, to `late`
+            clock = net.transitions[t.id.replace("arrive", "clock")]
+            assert isinstance(clock.guard, Timeout) and clock.interval == (f * s.cost,) * 2
+            late = next(iter(clock.outputs))
+            assert late in timeout.inputs and timeout.interval == (0.0, 0.0)
+            assert set(clock.inputs) < set(t.inputs)  # the arrival takes the clock along
+        else:
+            assert isinstance(timeout.guard, Timeout)
         if "elapsed" in u:
             assert isinstance(t.guard, AfterElapsed)
             assert t.interval == (u["elapsed"], u["elapsed"])
@@ -128,8 +136,8 @@ def test_sound_mission_validates_with_duration_bounds(ty_colo):
     assert report.status == "ok" and report.goal_reachable and not report.defects
     assert report.deadlocks == 0 and report.safe and report.bound == 1
     t = mission.timeout_factor * plan.steps[1].cost
-    # a1 -> b1 is exactly 60 s; b1 -> c1 arms then crosses, each within [0, T]
-    assert report.duration == {"min": 60.0, "max": 60.0 + 2 * t}
+    # a1 -> b1 is exactly 60 s; b1 -> c1 arms then crosses within [0, T] of its start
+    assert report.duration == {"min": 60.0, "max": 60.0 + t}
     assert "timeout_1" in report.dead_transitions  # an elapsed step never times out
 
 
@@ -238,24 +246,38 @@ def test_pnml_read_by_a_plain_reader_matches_the_json(ty_colo, tmp_path):
 
 
 def test_tina_text_has_every_transition_with_its_interval(ty_colo):
-    mission, plan = plan_of(ty_colo, "reach b2")
+    mission, plan = plan_of(ty_colo, "visit all")
     net = build_mission_net(plan, mission)
     text = tina_text(net)
     lines = text.splitlines()
-    assert lines[0] == f"net {net.name}"
+    unit = re.match(r"# .* time unit ([0-9.e-]+) s ", lines[0])
+    assert unit, lines[0]
+    unit = float(unit.group(1))
+    assert lines[1] == f"net {net.name}"
     trs = {}
     for line in lines:
-        m = re.fullmatch(r"tr (\S+) \[([0-9.]+),([0-9.]+|w)[\]\[] (.*) -> (.*)", line)
-        if m:
-            hi = math.inf if m.group(3) == "w" else float(m.group(3))
-            trs[m.group(1)] = (float(m.group(2)), hi, m.group(4).split(), m.group(5).split())
+        m = re.fullmatch(r"tr (\S+) \[([0-9]+),([0-9]+|w)[\]\[] (.*) -> (.*)", line)
+        if m:  # TINA's grammar: unsigned integer bounds
+            hi = math.inf if m.group(3) == "w" else int(m.group(3)) * unit
+            trs[m.group(1)] = (int(m.group(2)) * unit, hi, m.group(4).split(), m.group(5).split())
     assert set(trs) == set(net.transitions)
     for tid, (lo, hi, ins, outs) in trs.items():
         t = net.transitions[tid]
-        assert (lo, hi) == t.interval
+        assert lo == pytest.approx(t.interval[0]) and hi == pytest.approx(t.interval[1])
         assert ins == list(t.inputs) and outs == list(t.outputs)
     marked = [l for l in lines if l.startswith("pl ") and l.endswith("(1)")]
     assert len(marked) == 1
+
+
+def test_tina_rounds_outward_and_refuses_empty_intervals():
+    net = build_mission_net(hand_plan([step("a", "b", {"elapsed": 1 / 3})]))
+    text = tina_text(net)
+    assert "time unit 0.001 s" in text and "rounded outward" in text
+    assert "tr arrive_1 [333,334] " in text
+    net.transitions["arrive_1"] = dataclasses.replace(net.transitions["arrive_1"],
+                                                      interval=(5.0, 2.0))
+    with pytest.raises(ExportError, match="arrive_1.*empty"):
+        tina_text(net)
 
 
 def test_dot_and_svg(ty_colo, tmp_path):

@@ -98,8 +98,9 @@ def test_missing_isobath_times_out_to_the_safe_command():
     drive(sup, lambda t: 1.0)
     assert sup.aborted and sup.command == Command(None, 0.0, abort=True, surface=True)
     assert sup.fired[-1]["transition"] == "timeout_1"
-    # 3 x cost 10 s from the step start: restored with the per-step clock (next commit)
-    assert sup.fired[-1]["t"] in (30.0, 31.0)
+    assert sup.abort_reason == "timeout"
+    # 3 x cost 10 s from the step start, the arming included (the step's clock survives it)
+    assert sup.fired[-1]["t"] == pytest.approx(30.0)
 
 
 def test_frozen_echosounder_is_a_lost_sensor():
