@@ -178,8 +178,8 @@ def _to_grid(source: _Source, crs, origin, resolution, path, exact_axes=None) ->
     """Resample a source grid onto a regular grid of local metres.
 
     ``crs`` None: the source's coordinates are local metres already. ``exact_axes``: the
-    source's own (x, y) node axes, used as they are when they are regular and no resolution
-    was asked for (no resampling at all).
+    source's own regular node axes and values, ``(x, y, depths[j, i])`` in increasing order,
+    used as they are when no resolution was asked for (no resampling at all).
     """
     from .bathymetry import _axis, _check_grid_size, _resolution
 
@@ -188,8 +188,12 @@ def _to_grid(source: _Source, crs, origin, resolution, path, exact_axes=None) ->
         to_source = None
         used_origin = None
         if resolution is None and exact_axes is not None:
-            x, y = exact_axes
-            return _sample(source, x, y, None, path, None, None)
+            x, y, values = exact_axes
+            _check_grid_size(x, y, path)
+            if not np.isfinite(values).any():
+                raise _error("no known depth on the grid (every cell is missing)", path)
+            return Grid(np.asarray(x, dtype=float), np.asarray(y, dtype=float),
+                        np.ascontiguousarray(values, dtype=float), None, None)
         if resolution is None:
             resolution = min(abs(source.spacing[0]), abs(source.spacing[1]))
         step = _resolution(resolution, path)
@@ -288,6 +292,8 @@ def _grid_from_axes(values, cx, cy, crs, origin, resolution, path, geographic) -
                if len(cx) > 2 else float(abs(cx[1] - cx[0])),
                float(abs(cy[min(mid_y + 1, len(cy) - 1)] - cy[mid_y - 1])) / 2.0
                if len(cy) > 2 else float(abs(cy[1] - cy[0])))
+    if crs is None:  # local metres on uneven axes: resampled at their finest spacing
+        spacing = (float(np.abs(np.diff(cx)).min()), float(np.abs(np.diff(cy)).min()))
     centre_x = 0.5 * (float(cx.min()) + float(cx.max()))
     if wrap and centre_x > 180.0:
         centre_x -= 360.0
@@ -299,7 +305,8 @@ def _grid_from_axes(values, cx, cy, crs, origin, resolution, path, geographic) -
         regular = all(np.ptp(np.diff(a)) <= 1e-9 * max(1.0, float(abs(a).max()))
                       for a in (xs, ys))
         if regular:
-            exact = (xs, ys)
+            ordered = values[::-1] if cy[0] > cy[-1] else values
+            exact = (xs, ys, ordered[:, ::-1] if cx[0] > cx[-1] else ordered)
     return _to_grid(source, crs, origin, resolution, path, exact)
 
 
@@ -578,5 +585,6 @@ def read_geotiff(path: Union[str, os.PathLike], *, origin: Optional[tuple] = Non
     if crs is None and t.b == 0.0 and t.d == 0.0:  # local metres, north-up or south-up
         cols = t.c + t.a * (np.arange(nc) + 0.5)
         rows = t.f + t.e * (np.arange(nr) + 0.5)
-        exact = (np.sort(cols), np.sort(rows))
+        ordered = values[::-1] if t.e < 0 else values
+        exact = (np.sort(cols), np.sort(rows), ordered[:, ::-1] if t.a < 0 else ordered)
     return _to_grid(source, crs, origin, resolution, path, exact)
