@@ -168,8 +168,8 @@ class CampaignSpec:
         (True, False)
         """
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index,)))
-        u = rng.random(8)
-        fault_u = rng.random(2 * len(self.faults))
+        u = [float(v) for v in rng.random(8)]
+        fault_u = [float(v) for v in rng.random(2 * len(self.faults))]
         sim_seed = int(rng.integers(0, 2 ** 63 - 1))
         speed = _between(self.current_speed, u[3])
         direction = _between(self.current_dir, u[4]) % 360.0

@@ -1,0 +1,319 @@
+"""Campaigns: seeded conditions, the Wilson interval, and runs on real Dask processes.
+
+The Dask tests start a real ``dask scheduler`` and two real ``dask worker`` processes on free
+127.0.0.1 ports, run a campaign through ``--scheduler``, compare it run for run with a local
+cluster and with a plain loop in this process, kill a worker mid-campaign, and show that a
+worker without the project gives a clear error.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gozone_runtime.campaign import (CampaignSpec, SequentialExecutor, Setup, fly,
+                                     parse_fault_range, parse_range, run_campaign, summarize,
+                                     wilson_interval, write_rows)
+from gozone_runtime.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+MISSION = str(ROOT / "examples" / "ty_colo.yaml")
+QUERY = "loop small_l 2 times"
+DASK = Path(sys.executable).parent / "dask"
+
+
+# --- without Dask ---------------------------------------------------------------------------
+def test_ranges_and_faults():
+    assert parse_range("0:0.5", "x") == (0.0, 0.5)
+    assert parse_range("2", "x") == (2.0, 2.0)
+    for bad in ("a:b", "1:2:3", "0.5:0.1", "-1:0", "nan"):
+        with pytest.raises(ValueError):
+            parse_range(bad, "x")
+    with pytest.raises(ValueError):
+        parse_range("0:2", "p", hi=1.0)
+    f = parse_fault_range("freeze@10:20")
+    assert (f.kind, f.t, f.d) == ("freeze", (10.0, 20.0), None)
+    assert f.text(0.25, 0.9) == "freeze@12.5"
+    c = parse_fault_range("clock@100:200:-5:5")
+    assert (c.t, c.s) == ((100.0, 200.0), (-5.0, 5.0))
+    assert c.text(0.5, 0.5) == "clock@150:0"
+    for bad in ("sonar@1", "echosounder@", "clock@1+2", "clock@1", "compass@5:1"):
+        with pytest.raises(ValueError):
+            parse_fault_range(bad)
+
+
+def test_each_run_has_its_own_stream():
+    spec = CampaignSpec(noise=(0.0, 0.2), dropout=(0.0, 0.5), current_speed=(0.0, 0.1),
+                        offset=(0.0, 10.0), models=("kinematic", "folaga"),
+                        faults=(parse_fault_range("echosounder@100:300+10:20"),))
+    # run i draws from the i-th child of SeedSequence(seed), whatever else is drawn
+    child = np.random.SeedSequence(11).spawn(6)[5]
+    assert np.array_equal(np.random.default_rng(child).random(8),
+                          np.random.default_rng(np.random.SeedSequence(
+                              11, spawn_key=(5,))).random(8))
+    runs = [spec.draw(11, i) for i in range(50)]
+    assert runs == [spec.draw(11, i) for i in range(50)]
+    assert spec.draw(12, 3) != runs[3]
+    for r in runs:
+        assert 0.0 <= r["noise"] <= 0.2 and 0.0 <= r["dropout"] <= 0.5
+        assert math.hypot(r["current_east"], r["current_north"]) == pytest.approx(
+            r["current_speed"])
+        assert math.hypot(r["offset_east"], r["offset_north"]) <= 10.0 + 1e-9
+        t, d = r["faults"].split("@")[1].split("+")
+        assert 100 <= float(t) <= 300 and 10 <= float(d) <= 20
+    assert {r["model"] for r in runs} == {"kinematic", "folaga"}
+    # a fixed value does not shift the others' draws
+    fixed = CampaignSpec(noise=(0.1, 0.1), dropout=(0.0, 0.5), current_speed=(0.0, 0.1),
+                         offset=(0.0, 10.0), models=("kinematic", "folaga"),
+                         faults=spec.faults)
+    assert [fixed.draw(11, i)["dropout"] for i in range(5)] == [r["dropout"] for r in runs[:5]]
+
+
+def test_wilson_interval_against_scipy():
+    from scipy.stats import binomtest
+    for k, n in ((0, 10), (3, 10), (10, 10), (57, 200), (999, 1000)):
+        ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+        lo, hi = wilson_interval(k, n)
+        assert lo == pytest.approx(ci.low, abs=1e-9) and hi == pytest.approx(ci.high, abs=1e-9)
+
+
+def test_summary_counts_and_quantiles(tmp_path):
+    rows = []
+    for i, (status, cause, t) in enumerate([("done", "", 100.0), ("done", "", 300.0),
+                                            ("aborted", "echosounder_lost", 50.0),
+                                            ("grounded", "land", 70.0),
+                                            ("aborted", "echosounder_lost", 60.0)]):
+        rows.append({"run": i, "seed": i, "model": "kinematic", "noise": 0.0, "dropout": 0.0,
+                     "spikes": 0.0, "current_speed": 0.0, "current_dir": 0.0,
+                     "current_east": 0.0, "current_north": 0.0, "offset_east": 0.0,
+                     "offset_north": 0.0, "faults": "", "status": status, "cause": cause,
+                     "sim_time": t, "firings": 1, "laps": 0,
+                     "arrivals": {"b1": (float(i), 0.0, 1, None)}})
+    s = summarize(rows)
+    assert s["success"]["count"] == 2 and s["success"]["probability"] == 0.4
+    assert s["statuses"] == {"done": 2, "aborted": 2, "grounded": 1}
+    assert s["causes"] == {"aborted": {"echosounder_lost": 2}, "grounded": {"land": 1}}
+    assert s["duration"]["done"]["median"] == 200.0 and s["duration"]["all"]["min"] == 50.0
+    assert s["spread"]["b1"]["mean"] == [2.0, 0.0]
+    assert s["spread"]["b1"]["rms"] == pytest.approx(math.sqrt(2.0))
+    write_rows(tmp_path / "r.csv", rows)
+    with open(tmp_path / "r.csv") as f:
+        table = list(csv.DictReader(f))
+    assert [r["status"] for r in table] == [r["status"] for r in rows]
+    assert table[3]["b1_east"] == "3.0"
+
+
+def _setup(query=QUERY):
+    from petri.mission_net import build_mission_net
+    from reasoning import Reasoner, load_mission
+    from vehicles.bathymetry import Bathymetry
+
+    m = load_mission(MISSION)
+    with Reasoner(m) as r:
+        plan = r.query(query)
+    z = m.zones[plan.start]
+    return Setup(build_mission_net(plan, m), (z.east, z.north), Bathymetry.load(m.bathymetry))
+
+
+def test_success_probability_inside_its_interval_against_an_independent_count():
+    from gozone_runtime.simulate import SimOptions, simulate
+
+    # Fixed conditions (noise, dropouts, a start 25 m off in a random bearing) under which the
+    # plan fails about as often as it succeeds.
+    setup = _setup("reach c1")
+    spec = CampaignSpec(noise=(0.1, 0.1), dropout=(0.3, 0.3), offset=(25.0, 25.0))
+    rows = run_campaign(setup, spec, 40, 5, SequentialExecutor())
+    s = summarize(rows)
+    lo, hi = s["success"]["interval"]
+    assert 5 < s["success"]["count"] < 35, "conditions too easy or too hard to test anything"
+    assert s["success"]["count"] == sum(r["status"] == "done" for r in rows)
+    # an independent count: many more runs of the same conditions, flown by simulate()
+    # directly with their own random numbers
+    rng = np.random.default_rng(2024)
+    n = 300
+    done = 0
+    for _ in range(n):
+        b = rng.uniform(0, 2 * math.pi)
+        rep = simulate(setup.net, setup.start, setup.bathymetry,
+                       SimOptions(seed=int(rng.integers(2 ** 31)), noise=0.1, dropout=0.3,
+                                  offset=(25.0 * math.sin(b), 25.0 * math.cos(b)),
+                                  record_every=100000))
+        done += rep.status == "done"
+    assert lo <= done / n <= hi, (done, n, lo, hi)
+
+
+def test_a_failed_run_flies_again_the_same():
+    setup = _setup("reach c1")
+    spec = CampaignSpec(noise=(0.1, 0.1), dropout=(0.3, 0.3), offset=(25.0, 25.0))
+    rows = run_campaign(setup, spec, 8, 5, SequentialExecutor())
+    row = next(r for r in rows if r["status"] != "done")
+    conditions = {k: row[k] for k in ("run", "seed", "model", "noise", "dropout", "spikes",
+                                      "current_speed", "current_dir", "current_east",
+                                      "current_north", "offset_east", "offset_north",
+                                      "faults")}
+    again, report = fly(setup, conditions, keep_trajectory=True)
+    assert again == row and len(report.trajectory) > 10
+
+
+def test_campaign_usage_errors(capsys):
+    for args in (["--noise", "0.3:0.1"], ["--dropout", "0:2"], ["--model", "riptide"],
+                 ["--fault", "sonar@1"], ["--workers", "0"],
+                 ["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"],
+                 ["--params", "p.yaml"]):
+        code = main(["campaign", MISSION, QUERY, "--runs", "3", *args])
+        err = capsys.readouterr().err
+        assert code == 2, args
+        assert err.startswith("gozone: error: ") and err.count("\n") == 1, err
+    code = main(["campaign", MISSION, QUERY, "--runs", "2", "-o", "x.parquet", "--workers",
+                 "1"])
+    err = capsys.readouterr().err
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        assert code == 2 and "pyarrow" in err
+
+
+# --- on real Dask processes -----------------------------------------------------------------
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _start(args, **kwargs):
+    return subprocess.Popen([str(DASK), *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True, **kwargs)
+
+
+def _stop(procs):
+    for p in procs:
+        if p.poll() is None:
+            p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def _wait_workers(address, n, timeout=60.0):
+    from distributed import Client
+    with Client(address, timeout="30s", set_as_default=False) as c:
+        c.wait_for_workers(n, timeout=timeout)
+        return {w: info.get("name") for w, info in c.scheduler_info(n_workers=-1)["workers"]
+                .items()}
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    if not DASK.exists():
+        pytest.skip("no dask command line next to this Python")
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    scheduler = _start(["scheduler", "--host", "127.0.0.1", "--port", str(port),
+                        "--no-dashboard"])
+    workers = [_start(["worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
+                       "--host", "127.0.0.1", "--name", f"w{k}"]) for k in range(2)]
+    try:
+        _wait_workers(address, 2)
+        yield address, workers
+    finally:
+        _stop(workers + [scheduler])
+
+
+def _read(path):
+    with open(path) as f:
+        return f.read()
+
+
+def test_campaign_through_a_scheduler_is_the_local_campaign_run_for_run(cluster, tmp_path,
+                                                                        capsys):
+    address, _ = cluster
+    common = [MISSION, QUERY, "--runs", "16", "--seed", "9", "--noise", "0.05:0.3",
+              "--dropout", "0.2:0.6", "--offset", "0:25", "--current-speed", "0:0.02"]
+    assert main(["campaign", *common, "--scheduler", address, "--json",
+                 "-o", str(tmp_path / "remote.csv")]) == 0
+    captured = capsys.readouterr()
+    remote = json.loads(captured.out)
+    assert captured.err == ""            # no progress bar under --json, no dask chatter
+    assert remote["workers"] == 2 and remote["scheduler"] == address
+    assert main(["campaign", *common, "--workers", "2", "-o", str(tmp_path / "local.csv")]) == 0
+    text = capsys.readouterr().out
+    assert _read(tmp_path / "remote.csv") == _read(tmp_path / "local.csv")
+    # and a plain loop in this process gives the same rows again
+    spec = CampaignSpec(noise=(0.05, 0.3), dropout=(0.2, 0.6), offset=(0.0, 25.0),
+                        current_speed=(0.0, 0.02))
+    rows = run_campaign(_setup(), spec, 16, 9, SequentialExecutor())
+    write_rows(tmp_path / "plain.csv", rows)
+    assert _read(tmp_path / "plain.csv") == _read(tmp_path / "remote.csv")
+    s = summarize(rows)
+    assert remote["success"] == s["success"] and remote["statuses"] == s["statuses"]
+    lo, hi = s["success"]["interval"]
+    assert f"success: {s['success']['count']}/16" in text
+    assert f"{100 * lo:.1f} % to {100 * hi:.1f} %" in text
+
+
+def test_a_worker_that_cannot_import_the_project_is_a_clear_error(tmp_path):
+    from gozone_runtime.executor import ExecutorError, open_executor
+
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    scheduler = _start(["scheduler", "--host", "127.0.0.1", "--port", str(port),
+                        "--no-dashboard"])
+    # dask importable, the project not: no site (.pth) processing, cwd outside the checkout
+    import distributed
+    site = str(Path(distributed.__file__).resolve().parents[1])
+    env = dict(os.environ, PYTHONPATH=site)
+    worker = subprocess.Popen([sys.executable, "-S", "-m", "distributed.cli.dask_worker",
+                               address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
+                               "--host", "127.0.0.1"], cwd=str(tmp_path), env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)
+    try:
+        _wait_workers(address, 1)
+        started = time.monotonic()
+        with pytest.raises(ExecutorError, match="cannot import the gozone project"):
+            with open_executor(address, timeout=20):
+                pass
+        assert time.monotonic() - started < 15
+    finally:
+        _stop([worker, scheduler])
+    # and no scheduler at all: a clear error too, not a hang
+    with pytest.raises(ExecutorError, match="cannot reach the dask scheduler"):
+        with open_executor(address, timeout=2):
+            pass
+
+
+def test_a_worker_lost_mid_campaign_costs_a_retry_not_the_campaign(cluster):
+    from gozone_runtime.executor import open_executor
+
+    address, workers = cluster
+    setup = _setup()
+    spec = CampaignSpec(noise=(0.05, 0.3), dropout=(0.2, 0.6), offset=(0.0, 25.0))
+    expected = run_campaign(setup, spec, 16, 4, SequentialExecutor())
+    killed = []
+
+    def kill_one(done, total):
+        if done > 0 and not killed:          # a batch is back: the other worker is busy
+            os.killpg(workers[1].pid, signal.SIGKILL)
+            killed.append(done)
+
+    with open_executor(address) as ex:
+        from functools import partial
+        rows = ex.map(partial(fly, setup), [spec.draw(4, i) for i in range(16)],
+                      batch_size=2, progress=kill_one)
+    assert killed and killed[0] < 16
+    assert workers[1].wait(timeout=10) is not None
+    assert rows == expected
