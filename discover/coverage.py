@@ -28,11 +28,13 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from reasoning.errors import GozoneError
+
 __all__ = ["footprint", "navigable_area", "read_area", "choose", "covered_fraction",
            "AreaError"]
 
 
-class AreaError(ValueError):
+class AreaError(GozoneError):
     """An ``--area`` file that is not a polygon (GeoJSON or WKT)."""
 
 

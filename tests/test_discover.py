@@ -1,0 +1,317 @@
+"""gozone discover: the lap map, fixed points and capture, against the report's brute force,
+the project's simulator, an independent coverage computation, and the mission contract.
+
+Everything runs on small synthetic lakes (a grid of about 130 x 90 nodes) so that the whole
+file takes some seconds.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+import shapely
+
+from discover.bruteforce import BruteForce
+from discover.coverage import AreaError, choose, covered_fraction, navigable_area, read_area
+from discover.cycles import fixed_points, measure_capture
+from discover.lapmap import Grid, Isobath, lap
+from discover.search import SearchOptions, heading_lists, search, why_excluded
+from discover.synthetic import polygon_bottom
+from vehicles.bathymetry import Bathymetry
+
+SHORE = [(0, 0), (360, -20), (440, 160), (280, 300), (100, 260), (-40, 140)]
+RES = 4.0
+
+
+@pytest.fixture(scope="module")
+def lake():
+    return polygon_bottom(SHORE, bounds=(-60, -40, 460, 320), resolution=RES, slope=0.05,
+                          max_depth=8.0, smooth=20.0)
+
+
+@pytest.fixture(scope="module")
+def iso(lake):
+    return Isobath(lake, 3.0)
+
+
+def _track(c):
+    return shapely.LineString(np.asarray(c.track, dtype=float))
+
+
+# -- the lap map ---------------------------------------------------------------------------
+
+def test_cast_on_a_bowl_meets_the_circle_going_shallower():
+    bowl = Bathymetry.from_function(lambda e, n: 10.0 - 5.0 * np.hypot(e, n) / 100.0,
+                                    (-150, -150, 150, 150), 2.0)
+    iso = Isobath(bowl, 5.0)
+    ys = np.linspace(-80, 80, 9)
+    hits = iso.cast(np.full(9, -100.0), ys, 90.0, going=-1)
+    assert hits.ok.all() and (hits.going == -1).all()
+    np.testing.assert_allclose(np.hypot(hits.east, hits.north), 100.0, atol=0.1)
+    assert (hits.east > 0).all()
+
+
+def test_circle_and_ellipse_cycles_are_neutral_never_stable():
+    """Fixed headings in a round or elliptic bowl: every start is its own cycle (|G'| = 1)."""
+    for a, b in ((100.0, 100.0), (120.0, 70.0)):
+        bowl = Bathymetry.from_function(
+            lambda e, n: 10.0 - 5.0 * np.hypot(e / a, n / b), (-160, -160, 160, 160), 2.0)
+        iso = Isobath(bowl, 5.0)
+        for hl in ((0, 90, 180, 270), (0, 120, 240), (45, 160, 300)):
+            assert fixed_points(iso, hl, max_lap_factor=0.9) == [], (a, b, hl)
+
+
+def test_unknown_ground_and_the_grid_edge_never_bounce():
+    """A plane deepening to the east: the 5 m isobath at east = 50. A NaN strip in between
+    loses the ray; beyond the grid's edge there is nothing, and nothing bounces there."""
+    x = np.arange(0.0, 101.0, 1.0)
+    y = np.arange(0.0, 41.0, 1.0)
+    z = np.tile(2.0 + 0.06 * x, (len(y), 1))
+    holed = z.copy()
+    holed[:20, 20:30] = np.nan  # missing soundings across the southern half
+    grid = Grid(type("B", (), {"x": x, "y": y, "depths": holed})())
+    iso = Isobath(grid, 5.0)
+    hits = iso.cast(np.array([5.0, 5.0]), np.array([10.0, 30.0]), 90.0)
+    assert not hits.ok[0]  # through the hole: lost
+    assert hits.ok[1] and abs(hits.east[1] - 50.0) < 0.01
+    # from beyond the isobath, eastwards: only the grid's edge ahead
+    far = iso.cast(np.array([70.0]), np.array([30.0]), 90.0)
+    assert not far.ok[0]
+    # the brute force agrees on both
+    bf = BruteForce(type("B", (), {"x": x, "y": y, "depths": holed})(), 5.0, margin=0.05)
+    assert bf.next_bounce((10, 5), 90.0) is None
+    assert bf.next_bounce((30, 5), 90.0) == (30, 50)
+    assert bf.next_bounce((30, 70), 90.0) is None
+
+
+def test_land_blocks_a_leg_that_needs_deeper_water_beyond_it():
+    """Two basins split by an island: a leg that must end on a deeper crossing does not fly
+    across the land to the far basin's isobath."""
+    def depth(e, n):
+        return np.clip(np.minimum(0.1 * np.abs(e - 100.0) - 1.0, 6.0), 0.0, None)
+
+    b = Bathymetry.from_function(depth, (0, 0, 200, 40), 1.0)
+    iso = Isobath(b, 3.0)  # at east = 60 and 140
+    hit = iso.cast(np.array([20.0]), np.array([20.0]), 90.0, going=1)
+    assert not hit.ok[0]
+    hit = iso.cast(np.array([20.0]), np.array([20.0]), 90.0, going=-1)
+    assert hit.ok[0] and abs(hit.east[0] - 60.0) < 0.05
+
+
+def test_lap_factor_matches_a_finite_difference_of_the_lap_map(iso):
+    found = fixed_points(iso, (0.0, 225.0, 90.0, 225.0))
+    assert found
+    c = found[0]
+    e0, n0 = c.bounces[0]
+    # neighbouring starts on the isobath: the error after one lap over the error before
+    h = 2.0
+    tangent = iso.tangent(np.array([c.segs[0]]))[0]
+    starts = np.array([[e0, n0], [e0 + h * tangent[0], n0 + h * tangent[1]]])
+    r = lap(iso, c.headings, starts[:, 0], starts[:, 1], goings=c.goings)
+    moved = np.hypot(r.east[1, -1] - r.east[0, -1], r.north[1, -1] - r.north[0, -1])
+    assert moved / h == pytest.approx(c.lap_factor, abs=0.05)
+
+
+# -- the report's brute force ----------------------------------------------------------------
+
+def test_every_brute_force_cycle_is_found_by_the_lap_map(lake, iso):
+    bf = BruteForce(lake, 3.0, margin=0.75 * 0.05 * RES)
+    px = bf.band_pixels()
+    starts = px[::max(1, len(px) // 150)]
+    found_ref = 0
+    for hl in [(0, 225, 90, 225), (0, 90, 225), (0, 135, 270), (45, 180, 315),
+               (0, 90, 180, 270), (90, 225, 315)]:
+        ours = fixed_points(iso, hl)
+        for ref in bf.stable_cycles(starts, hl, laps=12):
+            found_ref += 1
+            d = [_track(ref).hausdorff_distance(_track(c)) for c in ours]
+            # the brute force bounces on the band's first pixel: within a few cells
+            assert d and min(d) <= 3 * RES, (hl, ref.bounces)
+    assert found_ref >= 1
+
+
+# -- stable cycles in the project's simulator ------------------------------------------------
+
+def _fly(lake, cycle, offset, laps=4):
+    from discover.mission_writer import mission_text
+    from gozone_runtime.simulate import SimOptions, simulate
+    from petri.mission_net import build_mission_net
+    from reasoning import Reasoner
+    from reasoning.loader import parse_mission
+
+    cycle.id = "c1"
+    mission = parse_mission(mission_text([cycle], [], name="t"), "t.yaml")
+    with Reasoner(mission) as r:
+        plan = r.query(f"loop c1 {laps} times")
+    net = build_mission_net(plan, mission)
+    z = mission.zones["c1_1"]
+    return simulate(net, (z.east, z.north), lake, SimOptions(offset=offset, noise=0.01))
+
+
+def test_cycles_converge_from_inside_their_capture_radius_not_from_far_outside(lake, iso):
+    c = fixed_points(iso, (45.0, 180.0, 315.0, 180.0))[0]
+    measure_capture(iso, c, arcs=False)
+    r = c.capture_radius
+    assert r > 10.0
+    for angle in (30.0, 200.0):
+        off = (0.8 * r * math.sin(math.radians(angle)), 0.8 * r * math.cos(math.radians(angle)))
+        rep = _fly(lake, c, off)
+        assert rep.status == "done"
+        for k, (e, n) in enumerate(c.bounces):
+            arr = rep.arrivals[f"c1_{(k % len(c.bounces)) + 1}"]
+            last = arr[-1]
+            # the simulated Folaga turns at 10 deg/s (a turn radius of 5.7 m at 1 m/s) after a
+            # confirmed crossing: it settles on bounces within about two turn radii of the
+            # ideal (instant-turn) ones
+            assert math.hypot(last["east"] - e, last["north"] - n) < 15.0
+            spread = rep.spread[f"c1_{k + 1}"]
+            assert spread[-1] < 2.0
+    # far outside: a start the lap map sends elsewhere does not come to the cycle
+    e0, n0 = c.bounces[0]
+    for far in ((-180.0, 0.0), (0.0, 200.0)):
+        ideal = lap(iso, c.headings, [e0 + far[0]], [n0 + far[1]], laps=6, goings=c.goings)
+        lands = ideal.ok[0] and math.hypot(ideal.east[0, -1] - c.bounces[0][0],
+                                           ideal.north[0, -1] - c.bounces[0][1]) < 5
+        assert not lands
+        rep = _fly(lake, c, far, laps=3)
+        arr = rep.arrivals.get("c1_1", [])
+        close = [a for a in arr if math.hypot(a["east"] - e0, a["north"] - n0) < 8.0]
+        assert rep.status != "done" or not close
+
+
+# -- search and filters --------------------------------------------------------------------
+
+def test_heading_lists_skip_neutral_and_unclosable_lists():
+    lists = heading_lists(45.0, (3, 4))
+    assert lists and all(why_excluded(hl) is None for hl in lists)
+    assert (0.0, 180.0, 90.0) not in lists and (0.0, 45.0, 90.0) not in lists
+    assert len(set(lists)) == len(lists)
+    # one rotation of each list
+    canon = {min(hl[k:] + hl[:k] for k in range(len(hl))) for hl in lists}
+    assert len(canon) == len(lists)
+
+
+def test_search_filters_short_sides_and_close_cycles(lake):
+    options = SearchOptions(isobaths=[3.0], lattice=45.0, min_side=40.0, min_distance=25.0)
+    cycles = search(lake, options)
+    assert cycles
+    for c in cycles:
+        assert c.sides.min() >= 40.0 and c.lap_factor < 0.9 and c.capture_radius > 0
+    for a in cycles:
+        for b in cycles:
+            if a is not b:
+                assert _track(a).hausdorff_distance(_track(b)) >= 25.0
+    fewer = search(lake, SearchOptions(isobaths=[3.0], lattice=45.0, min_side=40.0,
+                                       min_distance=25.0, max_cycles=2))
+    assert len(fewer) == min(2, len(cycles))
+
+
+def test_search_takes_any_map_callable(lake):
+    calls = []
+
+    def recording_map(fn, items):
+        items = list(items)
+        calls.append(len(items))
+        return [fn(x) for x in items]
+
+    options = SearchOptions(isobaths=[3.0], heading_lists=[(0, 225, 90, 225), (0, 90, 225)])
+    a = search(lake, options)
+    b = search(lake, options, map=recording_map)
+    assert calls and [c.bounces.tolist() for c in a] == [c.bounces.tolist() for c in b]
+
+
+# -- coverage ------------------------------------------------------------------------------
+
+def test_coverage_fraction_agrees_with_an_independent_count(lake):
+    cycles = search(lake, SearchOptions(isobaths=[2.0, 3.0, 4.0], lattice=45.0, min_side=40.0))
+    grid = Grid(lake)
+    area = navigable_area(grid, 0.5)
+    swath = 20.0
+    chosen, cov = choose(cycles, area, swath, max_cycles=4)
+    assert chosen and 0 < cov["fraction"] <= 1
+    assert cov["fraction"] == pytest.approx(covered_fraction(chosen, area, swath), abs=1e-9)
+    # independently: sample the lake on a fine lattice, water by the grid's own bilinear
+    # depths, seen when within swath/2 of a track
+    e, n = np.meshgrid(np.arange(-60, 460, 2.0), np.arange(-40, 320, 2.0))
+    e, n = e.ravel(), n.ravel()
+    with np.errstate(invalid="ignore"):
+        water = grid.depth_many(e, n) >= 0.5
+    tracks = shapely.MultiLineString([np.asarray(c.track) for c in chosen])
+    seen = shapely.distance(tracks, shapely.points(e[water], n[water])) <= swath / 2
+    assert 100 * cov["fraction"] == pytest.approx(100 * seen.mean(), abs=2.0)
+
+
+def test_area_files_geojson_and_wkt(tmp_path):
+    square = [[0, 0], [100, 0], [100, 100], [0, 100], [0, 0]]
+    gj = tmp_path / "a.geojson"
+    gj.write_text(json.dumps({"type": "Feature", "properties": {},
+                              "geometry": {"type": "Polygon", "coordinates": [square]}}))
+    wkt = tmp_path / "a.wkt"
+    wkt.write_text("POLYGON ((0 0, 100 0, 100 100, 0 100, 0 0))")
+    assert read_area(str(gj)).area == pytest.approx(1e4)
+    assert read_area(str(wkt)).area == pytest.approx(1e4)
+    bad = tmp_path / "b.wkt"
+    bad.write_text("LINESTRING (0 0, 1 1)")
+    with pytest.raises(AreaError, match="Polygon"):
+        read_area(str(bad))
+
+
+# -- the command and the mission it writes ---------------------------------------------------
+
+@pytest.fixture(scope="module")
+def survey_file(lake, tmp_path_factory):
+    path = tmp_path_factory.mktemp("survey") / "lake.xyz"
+    gx, gy = np.meshgrid(lake.x[::2], lake.y[::2])
+    z = lake.depths[::2, ::2]
+    np.savetxt(path, np.column_stack([gx.ravel(), gy.ravel(), np.maximum(z.ravel(), 0.0)]),
+               fmt="%.3f")
+    return str(path)
+
+
+def _gozone(*argv):
+    import contextlib
+    import io
+
+    from gozone_runtime.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main([str(a) for a in argv])
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_discover_writes_a_mission_that_checks_plans_and_validates(survey_file, tmp_path):
+    mission = tmp_path / "lake.yaml"
+    code, out, err = _gozone("discover", survey_file, "--isobath", "2", "3", "--max-cycles",
+                             "3", "-o", mission, "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["status"] == "ok" and doc["cycles"]
+    for c in doc["cycles"]:
+        assert set(c) >= {"id", "isobath", "headings", "bounces", "lap_factor",
+                          "capture_radius", "period", "perimeter"}
+        assert 0 <= c["lap_factor"] < 1 and c["capture_radius"] > 0
+    assert set(doc["coverage"]) >= {"area", "covered", "fraction", "swath"}
+    from reasoning import load_mission
+    m = load_mission(str(mission))
+    assert os.path.samefile(m.bathymetry, survey_file)
+    assert set(m.stability) == {c["id"] for c in doc["cycles"]}
+    assert all(not s.certified for s in m.stability.values())
+    assert _gozone("check", mission)[0] == 0
+    assert _gozone("query", mission, "survey all")[0] == 0
+    code, out, _ = _gozone("validate", mission, "survey all")
+    assert code == 0 and "SOUND" in out
+
+
+def test_discover_bad_input_is_one_line_exit_2(survey_file, tmp_path):
+    for argv in (("discover", tmp_path / "nope.xyz"),
+                 ("discover", survey_file, "--headings", "0,180"),
+                 ("discover", survey_file, "--isobath", "0.2"),
+                 ("discover", survey_file, "--area", tmp_path / "nope.wkt")):
+        code, out, err = _gozone(*argv)
+        assert code == 2, (argv, err)
+        assert err.startswith("gozone: error: ") and err.count("\n") == 1, err
