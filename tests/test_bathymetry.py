@@ -561,3 +561,22 @@ def test_bundled_files_regenerate_identically(tmp_path):
         with open(path, "rb") as made, \
                 open(os.path.join(EXAMPLES, os.path.basename(path)), "rb") as bundled_file:
             assert made.read() == bundled_file.read(), os.path.basename(path)
+
+
+def test_draw_land_and_unknown_ground():
+    pytest.importorskip("matplotlib")
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    depth = lambda e, n: np.where(n > 40, np.nan, 2.0 - 0.05 * e)  # noqa: E731
+    bathy = Bathymetry.from_function(depth, (0, 0, 100, 60), 2.0)
+    assert bathy.land.any() and not bathy.known.all()
+    assert "land" in repr(bathy) and "unknown" in repr(bathy)
+    fig, ax = plt.subplots()
+    try:
+        bathy.draw(ax, highlight=(1.0,))
+        fig.canvas.draw()
+        assert len(ax.collections) >= 2  # water shading and land
+    finally:
+        plt.close(fig)

@@ -544,3 +544,35 @@ def test_cli_flies_a_grid_and_reports_bad_ones(tmp_path):
         assert out.returncode == 2 and out.stdout == ""
         lines = out.stderr.splitlines()
         assert len(lines) == 1 and lines[0].startswith("gozone: error: "), out.stderr
+
+
+def test_longitudes_from_0_to_360(tmp_path, loaded):
+    depth = geographic_depths()
+    path = str(tmp_path / "east.nc")
+    ds = xr.Dataset({"depth": (("lat", "lon"), depth)}, coords={"lat": LAT, "lon": LON + 360})
+    ds.lon.attrs["units"] = "degrees_east"
+    ds.lat.attrs["units"] = "degrees_north"
+    ds.to_netcdf(path)
+    b = Bathymetry.load(path, origin=ORIGIN, resolution=20.0)
+    same = loaded["geo4.nc"]
+    assert b.known.mean() > 0.9
+    both = b.known & same.known if b.depths.shape == same.depths.shape else None
+    assert both is not None and both.mean() > 0.8
+    assert np.abs(b.depths - same.depths)[both].max() < 1e-9
+
+
+def test_netcdf4_after_codac_is_an_error_not_a_crash(files):
+    # importing netCDF4 after codac crashes the process: the reader refuses instead
+    pytest.importorskip("codac")
+    code = ("import codac, sys\n"
+            "from vehicles.bathymetry import Bathymetry, BathymetryError\n"
+            f"print(Bathymetry.load({files['geo3.nc']!r}).known.any())\n"   # NetCDF 3: fine
+            "try:\n"
+            f"    Bathymetry.load({files['geo4.nc']!r})\n"
+            "except BathymetryError as e:\n"
+            "    print(e)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines()[0] == "True"
+    assert "after codac was imported" in out.stdout.splitlines()[1]

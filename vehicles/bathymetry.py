@@ -723,6 +723,8 @@ class Bathymetry:
         (east, north) or None
             The first crossing, or None when there is none within ``max_distance``. A start
             exactly on the isobath is not a crossing: the depth must first be on the near side.
+            A crossing is between two consecutive samples of known depth: unknown ground
+            (off the grid, missing cells) is never crossed, whatever lies beyond it.
         """
         if going not in ("deeper", "shallower", None):
             raise ValueError(f"going must be 'deeper', 'shallower' or None, not {going!r}")
