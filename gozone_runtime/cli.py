@@ -58,6 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("mission", metavar="MISSION")
     c.add_argument("query", metavar="QUERY", help="e.g. 'loop small_l 2 times then reach b2'")
     c.add_argument("--json", action="store_true", help="print the plan JSON")
+    _max_steps_option(c)
     c.set_defaults(run=cmd_query)
 
     c = sub.add_parser("net", help="build the mission net of a query and export it")
@@ -67,6 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--tina", metavar="F", help="write TINA .net text with intervals")
     c.add_argument("--dot", metavar="F", help="write Graphviz DOT (SVG when F ends in .svg)")
     c.add_argument("--json", action="store_true", help="print the net JSON")
+    _max_steps_option(c)
     c.set_defaults(run=cmd_net)
 
     c = sub.add_parser("validate", help="prove a mission net sound, or analyse a PNML P/T net",
@@ -82,6 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="memory budget of the search, e.g. 2G or 500M (status incomplete, "
                         "exit 3, when reached); default a quarter of the machine's memory")
     c.add_argument("--json", action="store_true", help="print the report JSON")
+    _max_steps_option(c)
     c.set_defaults(run=cmd_validate)
 
     c = sub.add_parser("simulate", help="fly the query's validated net on a simulated vehicle")
@@ -91,6 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="print the simulation report JSON")
     c.add_argument("--plot", metavar="F.png", help="draw the trajectory over the bathymetry")
     c.add_argument("--log", metavar="F.csv", help="write one CSV row per observation")
+    _max_steps_option(c)
     c.set_defaults(run=cmd_simulate)
 
     c = sub.add_parser("run", help="validate, then run the mission on a vehicle, with a journal")
@@ -114,6 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "the thrust when this run dies")
     _sim_options(c)
     c.add_argument("--json", action="store_true", help="print the run report JSON")
+    _max_steps_option(c)
     c.set_defaults(run=cmd_run)
 
     c = sub.add_parser("replay", help="what the supervisor decides on a recorded ROS1 bag")
@@ -186,6 +191,21 @@ def _sim_options(c) -> None:
                    help="start this many metres east, north of the start zone")
     c.add_argument("--model", choices=["kinematic", "folaga"], default="kinematic",
                    help="vehicle model (default kinematic)")
+    c.add_argument("--params", metavar="F.yaml",
+                   help="the Folaga's parameters for --model folaga (from gozone identify)")
+    c.add_argument("--fault", action="append", type=_fault, default=[],
+                   metavar="KIND@T[+D]",
+                   help="inject a fault (repeatable): echosounder@T[+D], compass@T[+D], "
+                        "freeze@T[+D] (no readings, or the last one again, from T s for D s "
+                        "or for ever), clock@T:S (the vehicle's clock jumps by S s)")
+
+
+def _fault(text: str):
+    from vehicles.faults import FaultError, parse_fault
+    try:
+        return parse_fault(text)
+    except FaultError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _memory_size(text: str) -> int:
@@ -194,6 +214,12 @@ def _memory_size(text: str) -> int:
         return parse_memory(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _max_steps_option(c) -> None:
+    from reasoning.limits import DEFAULT_MAX_STEPS
+    c.add_argument("--max-steps", metavar="N", type=_positive_int, default=DEFAULT_MAX_STEPS,
+                   help=f"refuse plans longer than N steps (exit 3); default {DEFAULT_MAX_STEPS}")
 
 
 def _positive_int(text: str) -> int:
@@ -244,12 +270,12 @@ def cmd_compile(args, out) -> int:
 
 
 def cmd_query(args, out) -> int:
-    from reasoning import NoRoute, Reasoner, load_mission
+    from reasoning import NoRoute
+    from reasoning.cache import open_reasoner
 
-    mission = load_mission(args.mission)
-    with Reasoner(mission) as reasoner:
+    with open_reasoner(args.mission) as reasoner:  # large missions: the compiled cache
         try:
-            plan = reasoner.query(args.query)
+            plan = reasoner.query(args.query, max_steps=args.max_steps)
         except NoRoute as exc:
             if args.json:
                 out.json(exc.to_dict())
@@ -264,13 +290,19 @@ def cmd_query(args, out) -> int:
 
 
 def _plan_and_mission(args, out):
-    """Load the mission and plan the query; (mission, plan), or None after a no-route answer."""
-    from reasoning import NoRoute, Reasoner, load_mission
+    """Load the mission and plan the query; (mission, plan), or None after a no-route answer.
 
-    mission = load_mission(args.mission)
-    with Reasoner(mission) as reasoner:
+    A plan longer than ``args.max_steps`` raises LimitExceeded (exit 3)."""
+    from reasoning import NoRoute
+    from reasoning.cache import open_reasoner
+    from reasoning.limits import DEFAULT_MAX_STEPS
+
+    with open_reasoner(args.mission) as reasoner:  # large missions: the compiled cache
+        mission = reasoner.mission
         try:
-            return mission, reasoner.query(args.query)
+            return mission, reasoner.query(args.query,
+                                           max_steps=getattr(args, "max_steps",
+                                                             DEFAULT_MAX_STEPS))
         except NoRoute as exc:
             if args.json:
                 out.json(exc.to_dict())
@@ -387,6 +419,17 @@ def _bathymetry(args, mission):
     return Bathymetry.load(path, origin=mission.origin, kriging=getattr(args, "kriging", None))
 
 
+def _folaga_params(args):
+    """``--params F``: the Folaga parameters it holds (None without it)."""
+    path = getattr(args, "params", None)
+    if path is None:
+        return None
+    if args.model != "folaga":
+        raise UsageError("--params is for --model folaga")
+    from vehicles.folaga_model import load_params
+    return load_params(path)
+
+
 def _simulation(args, out, journal=None, resume=False, pace=None):
     from .simulate import SimOptions, simulate
 
@@ -397,7 +440,8 @@ def _simulation(args, out, journal=None, resume=False, pace=None):
     bathy = _bathymetry(args, mission)
     options = SimOptions(model=args.model, seed=args.seed, noise=args.noise,
                          dropout=args.dropout, spikes=args.spikes, current=args.current,
-                         offset=args.offset)
+                         offset=args.offset, faults=tuple(args.fault),
+                         params=_folaga_params(args))
     z = mission.zones[plan.start]
     report = simulate(net, (z.east, z.north), bathy, options, journal=journal, resume=resume,
                       log_path=getattr(args, "log", None), pace=pace)
@@ -408,7 +452,14 @@ def _print_simulation(out, report, extra=()):
     d = report.to_dict()
     pace = f", {d['speedup']:.0f}x real time" if d["speedup"] else ""
     out.text(f"{report.status} after {report.sim_time:.1f} s of mission time "
-             f"({report.wall_time:.2f} s wall{pace}), {len(report.fired)} firings")
+             f"({report.wall_time:.2f} s wall{pace}), {len(report.fired)} firings"
+             + (f"; cause: {report.cause}" if report.cause else ""))
+    if report.grounded:
+        g = report.grounded
+        out.text(f"grounded at ({g['east']:.1f}, {g['north']:.1f}) m, {g['t']:.1f} s into the "
+                 f"run: land (depth {g['depth']:.2f} m)")
+    if report.faults:
+        out.text("faults injected: " + " ".join(f.text() for f in report.faults))
     out.text("laps: " + (", ".join(f"{c} {n}" for c, n in report.laps.items()) or "none"))
     out.text("arrivals (east, north) and spread lap over lap:")
     for zone, arr in report.arrivals.items():
@@ -477,23 +528,6 @@ def _sigterm_interrupts():
         return None
 
 
-def _vehicle_supervisor(net, journal, resume: bool, sensors):
-    """The supervisor of a run on a real vehicle, watching ``sensors`` for loss."""
-    import inspect
-
-    from .supervisor import Supervisor
-
-    # ``sensors`` is the supervisor's (DESIGN 7); a supervisor without it watches the sounder.
-    extra = {"sensors": tuple(sensors)}
-    if resume:
-        if "sensors" not in inspect.signature(Supervisor.resume).parameters:
-            extra = {}
-        return Supervisor.resume(journal, expect=net, **extra)
-    if "sensors" not in inspect.signature(Supervisor).parameters:
-        extra = {}
-    return Supervisor(net, journal=journal, **extra)
-
-
 def _run_folaga(args, out, journal) -> int:
     """``gozone run --vehicle folaga``: the validated net flies the Folaga over ROS1.
 
@@ -508,6 +542,7 @@ def _run_folaga(args, out, journal) -> int:
 
     from .cli_watchdog import start_watchdog
     from .loop import run as run_loop
+    from .supervisor import Supervisor
 
     try:
         rospy = import_ros().rospy
@@ -536,7 +571,9 @@ def _run_folaga(args, out, journal) -> int:
             vehicle.wait_ready()
         except (FolagaConfigError, FolagaError, RuntimeError) as exc:
             raise UsageError(str(exc)) from None
-        sup = _vehicle_supervisor(net, journal, args.resume, ("echosounder", "compass"))
+        # the compass is watched too: a silent one aborts (compass_lost)
+        sup = (Supervisor.resume(journal, expect=net) if args.resume
+               else Supervisor(net, journal=journal, sensors=("echosounder", "compass")))
         vehicle.set_state_source(lambda: {**sup.state(), "marking": {sup.place: 1}})
         first: list = []
         forwarded = [0]
@@ -666,7 +703,8 @@ def cmd_replay(args, out) -> int:
         out.json(report.to_dict())
     else:
         span = "" if report.start is None else f" over {report.end - report.start:.1f} s"
-        out.text(f"replayed {report.observations} echosounder readings{span}: {report.status}")
+        out.text(f"replayed {report.observations} echosounder readings{span}: {report.status}"
+                 + (f" ({report.cause})" if report.cause else ""))
         for f in report.fired:
             out.text(f"  {f['time']:10.2f}  {f['transition']}")
         if report.recorded is None:
@@ -710,7 +748,7 @@ def _error(out: _Output, wants_json: bool, message: str, code: int) -> int:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run the command line; returns the exit code (the console script exits with it)."""
-    from reasoning.errors import GozoneError
+    from reasoning.errors import GozoneError, LimitExceeded
 
     argv = list(sys.argv[1:] if argv is None else argv)
     out = _Output(sys.stdout)
@@ -725,10 +763,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         code = run(args, out)
     except UsageError as exc:
         code = _error(out, wants_json, str(exc), EXIT_USAGE)
+    except LimitExceeded as exc:  # a plan longer than --max-steps
+        code = _error(out, wants_json, str(exc), EXIT_LIMIT)
     except GozoneError as exc:
         code = _error(out, wants_json, str(exc), EXIT_USAGE)
     except ValueError as exc:  # the lower layers' input errors: bathymetry, journal
         if type(exc).__name__ not in ("BathymetryError", "JournalError", "BagError",
+                                      "FaultError", "ParamsError", "IdentificationError",
                                       "UnrunnableNet"):
             if os.environ.get("GOZONE_DEBUG"):
                 raise

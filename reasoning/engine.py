@@ -43,6 +43,27 @@ _LOAD = ("atom_string(_Id, IdText), "
          "load_files(_Id, [stream(_S), silent(true), imports([]), optimise(true)]), "
          "close(_S))")
 _UNLOAD = "atom_string(_Id, IdText), unload_file(_Id)"
+# A cache entry: the mission's compiled Prolog text, quick-compiled into a .qlf file.
+_QCOMPILE = "atom_string(_F, File), qcompile(_F)"
+
+
+_qlf_users: dict[str, int] = {}  # source file of a loaded cache entry -> PrologMissions on it
+
+
+def _load_qlf(path: str, module: str) -> tuple[str, str]:
+    """Load a cache entry's quick-load file (once per process); (module, its source id)."""
+    with _lock:
+        loaded = janus.query_once(
+            "current_module(M), catch(M:zone_count(_), _, fail), "
+            "source_file(M:zone_count(_), F)", {"M": module})
+        if not loaded["truth"]:
+            janus.query_once("load_files(File, [silent(true), imports([])])", {"File": path})
+            loaded = janus.query_once("source_file(M:zone_count(_), F)", {"M": module})
+            if not loaded["truth"]:
+                raise RuntimeError(f"{path}: not a compiled mission of module {module}")
+        source = loaded["F"]
+        _qlf_users[source] = _qlf_users.get(source, 0) + 1
+    return module, source
 
 
 class PrologMission:
@@ -51,6 +72,10 @@ class PrologMission:
     Parameters
     ----------
     mission : Mission
+    qlf : (str, str), optional
+        (file, module): load the rules and facts from this quick-load file of the
+        compiled-mission cache (:mod:`reasoning.cache`), whose module is ``module``, instead
+        of consulting them.
 
     Attributes
     ----------
@@ -60,19 +85,22 @@ class PrologMission:
         Zone id to the dense integer index used by the Prolog side.
     """
 
-    def __init__(self, mission: Mission):
+    def __init__(self, mission: Mission, qlf: Optional[tuple[str, str]] = None):
         self.mission = mission
         n = next(_counter)
-        self.module = f"gz_mission_{n}"
-        self._source_id = f"gozone://mission/{n}/{mission.name}"
         self.index = {zid: i + 1 for i, zid in enumerate(mission.zones)}
         self.names = [None] + list(mission.zones)
         self._closed = False
-        with _lock:
-            janus.query_once(_LOAD, {"IdText": self._source_id,
-                                     "Text": rules_text(self.module)})
-            janus.query_once(f"{self.module}:assert_facts(Facts)",
-                             {"Facts": mission_facts(mission)})
+        if qlf is not None:  # the compiled-mission cache (reasoning.cache)
+            self.module, self._source_id = _load_qlf(*qlf)
+        else:
+            self.module = f"gz_mission_{n}"
+            self._source_id = f"gozone://mission/{n}/{mission.name}"
+            with _lock:
+                janus.query_once(_LOAD, {"IdText": self._source_id,
+                                         "Text": rules_text(self.module)})
+                janus.query_once(f"{self.module}:assert_facts(Facts)",
+                                 {"Facts": mission_facts(mission)})
         # The goal texts name our generated module only: nothing a user typed.
         self._route_goal = f"{self.module}:route_ix(S, Ts, Av, P, E, C)"
         self._costs_goal = f"{self.module}:costs_ix(S, Ts, Av, Cs)"
@@ -83,6 +111,11 @@ class PrologMission:
         if not self._closed:
             self._closed = True
             with _lock:
+                if self._source_id in _qlf_users:  # shared by the users of one cache entry
+                    _qlf_users[self._source_id] -= 1
+                    if _qlf_users[self._source_id] > 0:
+                        return
+                    del _qlf_users[self._source_id]
                 janus.query_once(_UNLOAD, {"IdText": self._source_id})
 
     def __enter__(self) -> "PrologMission":

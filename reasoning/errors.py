@@ -8,9 +8,34 @@
 
 from __future__ import annotations
 
+import difflib
 from typing import Optional
 
-__all__ = ["GozoneError", "LocatedError", "MissionError", "QueryError", "NoRoute"]
+__all__ = ["GozoneError", "LocatedError", "MissionError", "QueryError", "NoRoute",
+           "LimitExceeded", "short_text", "did_you_mean"]
+
+
+def short_text(text: str, limit: int = 40) -> str:
+    """``text`` on one line, cut to ``limit`` characters for a message.
+
+    >>> short_text("a\\nb"), short_text("x" * 50, 10)
+    ('a b', 'xxxxxxx...')
+    """
+    text = text.replace("\n", " ")
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def did_you_mean(name: str, known) -> str:
+    """A `` (did you mean 'x'?)`` hint naming the closest of ``known``, or ``""``.
+
+    >>> did_you_mean("smal_l", ["small_l", "big_l"])
+    " (did you mean 'small_l'?)"
+    """
+    known = list(known)
+    if len(known) > 5000:  # difflib is quadratic: look only at names of about that length
+        known = [k for k in known if abs(len(k) - len(name)) <= 2 and k[:1] == name[:1]][:5000]
+    close = difflib.get_close_matches(name, known, n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
 
 
 class GozoneError(Exception):
@@ -59,6 +84,11 @@ class QueryError(GozoneError):
         if self.column is None:
             return f"query: {self.message}"
         return f"query, column {self.column}: {self.message}"
+
+
+class LimitExceeded(GozoneError):
+    """A resource limit was reached before the answer was complete (exit code 3), e.g. a plan
+    longer than ``max_steps`` steps."""
 
 
 class NoRoute(GozoneError):

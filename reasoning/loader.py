@@ -23,13 +23,14 @@ Examples
 
 from __future__ import annotations
 
-import difflib
 import math
 import os
 import re
 from typing import Optional
 
-from .errors import MissionError
+from . import limits as L
+from .errors import MissionError, did_you_mean, short_text
+from .query import KEYWORDS
 from .mission import (Crosses, Cycle, CycleStability, Detection, Elapsed, ElapsedAs, Mission,
                       Safety, Step, Until, Zone)
 from .yamlnodes import Node, YamlError, compose
@@ -37,8 +38,7 @@ from .yamlnodes import Node, YamlError, compose
 __all__ = ["load_mission", "parse_mission", "IDENT", "QUERY_KEYWORDS"]
 
 IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,63}\Z")
-QUERY_KEYWORDS = frozenset(
-    "from reach visit all loop time times survey then avoiding cycle".split())
+QUERY_KEYWORDS = KEYWORDS  # a zone named like one cannot be named in a query
 
 _TOP_KEYS = ("gozone", "name", "speed", "start", "origin", "detection", "timeout_factor",
              "bathymetry", "safety", "zones", "cycles", "transitions", "stability")
@@ -68,6 +68,11 @@ def load_mission(path: str | os.PathLike) -> Mission:
         say where.
     """
     shown = os.fspath(path)
+    return mission_from_bytes(read_bytes(shown), shown)
+
+
+def read_bytes(shown: str) -> bytes:
+    """The bytes of the mission file ``shown`` (a MissionError when it cannot be read)."""
     try:
         if os.path.getsize(shown) > _MAX_FILE_BYTES:
             raise MissionError(f"file larger than {_MAX_FILE_BYTES >> 20} MiB", shown)
@@ -77,6 +82,11 @@ def load_mission(path: str | os.PathLike) -> Mission:
         raise MissionError("is a directory, not a mission file", shown) from None
     except OSError as exc:
         raise MissionError(f"cannot read: {exc.strerror or exc}", shown) from None
+    return data
+
+
+def mission_from_bytes(data: bytes, shown: str) -> Mission:
+    """Validate the bytes of the mission file ``shown`` (see :func:`load_mission`)."""
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -118,9 +128,7 @@ class _MissionReader:
         for key, value in node.value:
             name = key.value
             if allowed is not None and name not in allowed:
-                hint = difflib.get_close_matches(name, allowed, n=1)
-                more = f" (did you mean '{hint[0]}'?)" if hint else ""
-                self.fail(key, f"{what}: unknown key '{name}'{more}")
+                self.fail(key, f"{what}: unknown key '{name}'{did_you_mean(name, allowed)}")
             out[name] = (key, value)
         for name in required:
             if name not in out:
@@ -128,7 +136,10 @@ class _MissionReader:
         return out
 
     def number(self, node: Node, what: str, *, above: Optional[float] = None,
-               at_least: Optional[float] = None, below: Optional[float] = None) -> float:
+               at_least: Optional[float] = None, below: Optional[float] = None,
+               at_most: Optional[float] = None) -> float:
+        # Every number is bounded here (reasoning.limits), where it enters: no later sum
+        # can overflow.
         value = node.number()
         if value is None:
             self.fail(node, f"{what}: expected a number, got {node.describe()}")
@@ -140,7 +151,15 @@ class _MissionReader:
             self.fail(node, f"{what}: must be at least {_fmt(at_least)}, got {_fmt(value)}")
         if below is not None and not value < below:
             self.fail(node, f"{what}: must be less than {_fmt(below)}, got {_fmt(value)}")
+        if at_most is not None and value > at_most:
+            self.fail(node, f"{what}: must be at most {_fmt(at_most)}, got {_fmt(value)}")
         return value
+
+    def seconds(self, node: Node, what: str, *, zero: bool = False) -> float:
+        """A duration in seconds: > 0 (>= 0 with ``zero``), at most ``MAX_SECONDS``."""
+        if zero:
+            return self.number(node, what, at_least=0.0, at_most=L.MAX_SECONDS)
+        return self.number(node, what, above=0.0, at_most=L.MAX_SECONDS)
 
     def ident(self, node: Node, what: str) -> str:
         # Names are read as written: a zone called `on` or `no` is a name, not a boolean.
@@ -148,7 +167,7 @@ class _MissionReader:
             self.fail(node, f"{what}: expected a name, got {node.describe()}")
         name = node.value
         if not IDENT.match(name):
-            self.fail(node, f"{what}: '{_short(name)}' is not a valid name (a letter, then "
+            self.fail(node, f"{what}: '{short_text(name)}' is not a valid name (a letter, then "
                             "letters, digits or '_', at most 64 characters)")
         return name
 
@@ -170,10 +189,12 @@ class _MissionReader:
         name = self.ident(top["name"][1], "name")
         speed = 1.0
         if "speed" in top:
-            speed = self.number(top["speed"][1], "speed", above=0.0)
+            speed = self.number(top["speed"][1], "speed", at_least=L.MIN_SPEED,
+                                at_most=L.MAX_SPEED)
         timeout_factor = 3.0
         if "timeout_factor" in top:
-            timeout_factor = self.number(top["timeout_factor"][1], "timeout_factor", at_least=1.0)
+            timeout_factor = self.number(top["timeout_factor"][1], "timeout_factor", at_least=1.0,
+                                         at_most=L.MAX_TIMEOUT_FACTOR)
         origin = self.read_origin(top["origin"][1]) if "origin" in top else None
         detection = self.read_detection(top["detection"][1]) if "detection" in top else Detection()
         bathymetry = None
@@ -194,7 +215,7 @@ class _MissionReader:
         if "start" in top:
             start = self.ident(top["start"][1], "start")
             if start not in zones:
-                self.fail(top["start"][1], f"start: unknown zone '{start}'{_hint(start, zones)}")
+                self.fail(top["start"][1], f"start: unknown zone '{start}'{did_you_mean(start, zones)}")
         else:
             start = next(iter(cycles.values())).legs[0].source
         safety = self.read_safety(top["safety"][1]) if "safety" in top else Safety()
@@ -212,13 +233,12 @@ class _MissionReader:
         d = Safety()
         sensor_timeout, min_depth, max_duration = d.sensor_timeout, d.min_depth, d.max_duration
         if "sensor_timeout" in fields:
-            sensor_timeout = self.number(fields["sensor_timeout"][1], "safety: sensor_timeout",
-                                         above=0.0)
+            sensor_timeout = self.seconds(fields["sensor_timeout"][1], "safety: sensor_timeout")
         if "min_depth" in fields:
-            min_depth = self.number(fields["min_depth"][1], "safety: min_depth", at_least=0.0)
+            min_depth = self.number(fields["min_depth"][1], "safety: min_depth", at_least=0.0,
+                                    at_most=L.MAX_ISOBATH)
         if "max_duration" in fields and not fields["max_duration"][1].is_null():
-            max_duration = self.number(fields["max_duration"][1], "safety: max_duration",
-                                       above=0.0)
+            max_duration = self.seconds(fields["max_duration"][1], "safety: max_duration")
         return Safety(sensor_timeout, min_depth, max_duration)
 
     def read_stability(self, node: Node, cycles) -> dict:
@@ -229,17 +249,18 @@ class _MissionReader:
         for key, value in node.value:
             cid = self.ident(key, "stability")
             if cid not in cycles:
-                self.fail(key, f"stability: unknown cycle '{cid}'{_hint(cid, cycles)}")
+                self.fail(key, f"stability: unknown cycle '{cid}'{did_you_mean(cid, cycles)}")
             fields = self.mapping(value, f"stability: {cid}",
                                   ("lap_factor", "capture_radius", "certified"))
             lap = radius = None
             certified = False
             if "lap_factor" in fields and not fields["lap_factor"][1].is_null():
                 lap = self.number(fields["lap_factor"][1], f"stability: {cid}: lap_factor",
-                                  at_least=0.0)
+                                  at_least=0.0, at_most=L.MAX_LAP_FACTOR)
             if "capture_radius" in fields and not fields["capture_radius"][1].is_null():
                 radius = self.number(fields["capture_radius"][1],
-                                     f"stability: {cid}: capture_radius", at_least=0.0)
+                                     f"stability: {cid}: capture_radius", at_least=0.0,
+                                     at_most=L.MAX_COORDINATE)
             if "certified" in fields:
                 v = fields["certified"][1]
                 if v.kind != "scalar" or v.value not in ("true", "false"):
@@ -264,13 +285,13 @@ class _MissionReader:
         hysteresis, confirm = 0.10, 3
         if "hysteresis" in fields:
             hysteresis = self.number(fields["hysteresis"][1], "detection: hysteresis",
-                                     at_least=0.0)
+                                     at_least=0.0, at_most=L.MAX_HYSTERESIS)
         if "confirm" in fields:
             v = fields["confirm"][1]
             confirm = v.integer()
-            if confirm is None or confirm < 1:
-                self.fail(v, f"detection: confirm must be a whole number of samples >= 1, "
-                             f"got {v.describe()}")
+            if confirm is None or not 1 <= confirm <= L.MAX_CONFIRM:
+                self.fail(v, f"detection: confirm must be a whole number of samples from 1 "
+                             f"to {L.MAX_CONFIRM}, got {v.describe()}")
         return Detection(hysteresis, confirm)
 
     def read_zones(self, node: Node) -> dict[str, Zone]:
@@ -286,8 +307,10 @@ class _MissionReader:
             if value.kind != "seq" or len(value.value) != 2:
                 self.fail(value, f"zone {zid}: expected [east, north] in metres, "
                                  f"got {value.describe() if value.kind != 'seq' else f'a list of {len(value.value)}'}")
-            east = self.number(value.value[0], f"zone {zid}: east")
-            north = self.number(value.value[1], f"zone {zid}: north")
+            east = self.number(value.value[0], f"zone {zid}: east", at_least=-L.MAX_COORDINATE,
+                               at_most=L.MAX_COORDINATE)
+            north = self.number(value.value[1], f"zone {zid}: north",
+                                at_least=-L.MAX_COORDINATE, at_most=L.MAX_COORDINATE)
             zones[zid] = Zone(zid, east, north, None, key.line)
         return zones
 
@@ -348,7 +371,7 @@ class _MissionReader:
         label = f"{kind} {source} -> {target}"
         for zid, (_, vnode) in ((source, fields["from"]), (target, fields["to"])):
             if zid not in zones:
-                self.fail(vnode, f"{label}: unknown zone '{zid}'{_hint(zid, zones)}")
+                self.fail(vnode, f"{label}: unknown zone '{zid}'{did_you_mean(zid, zones)}")
         if source == target:
             self.fail(node, f"{label}: a {kind} must lead to another zone")
         for name in ("heading", "until"):
@@ -370,12 +393,16 @@ class _MissionReader:
             heading = self.number(hnode, f"{label}: heading", at_least=0.0, below=360.0) + 0.0
         until = self.read_until(fields["until"][1], label, (source, target))
         if "cost" in fields:
-            cost = self.number(fields["cost"][1], f"{label}: cost", at_least=0.0)
+            cost = self.seconds(fields["cost"][1], f"{label}: cost", zero=True)
         else:
             cost = a.distance_to(b) / speed
+            if cost > L.MAX_SECONDS:
+                self.fail(node, f"{label}: {_fmt(a.distance_to(b))} m at {_fmt(speed)} m/s "
+                                f"takes {_fmt(cost)} s, more than the {_fmt(L.MAX_SECONDS)} s a "
+                                "step may last (give it a cost, or a higher speed)")
         timeout = None
         if "timeout" in fields:
-            timeout = self.number(fields["timeout"][1], f"{label}: timeout", above=0.0)
+            timeout = self.seconds(fields["timeout"][1], f"{label}: timeout")
             if isinstance(until, Elapsed) and timeout < until.seconds:
                 self.fail(fields["timeout"][1], f"{label}: timeout {_fmt(timeout)} s is shorter "
                                                 f"than its elapsed {_fmt(until.seconds)} s")
@@ -397,9 +424,9 @@ class _MissionReader:
             self.fail(fields["default"][0], f"{what}: 'default' goes with 'elapsed_as' only")
         value = fields[kind][1]
         if kind == "elapsed":
-            return Elapsed(self.number(value, f"{what}: elapsed", above=0.0))
+            return Elapsed(self.seconds(value, f"{what}: elapsed"))
         if kind == "crosses":
-            depth = self.number(value, f"{what}: crosses", above=0.0)
+            depth = self.number(value, f"{what}: crosses", above=0.0, at_most=L.MAX_ISOBATH)
             going = None
             if "going" in fields:
                 gnode = fields["going"][1]
@@ -415,7 +442,7 @@ class _MissionReader:
                self.ident(value.value[1], f"{what}: elapsed_as"))
         default = None
         if "default" in fields:
-            default = self.number(fields["default"][1], f"{what}: default", above=0.0)
+            default = self.seconds(fields["default"][1], f"{what}: default")
         self.references.append((label, key, ref, default is not None, value.line))
         return ElapsedAs(ref, default)
 
@@ -443,11 +470,3 @@ def _fmt(x: float) -> str:
     return f"{x:g}"
 
 
-def _short(text: str, limit: int = 40) -> str:
-    text = text.replace("\n", " ")
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def _hint(name: str, known) -> str:
-    close = difflib.get_close_matches(name, list(known)[:5000], n=1)
-    return f" (did you mean '{close[0]}'?)" if close else ""

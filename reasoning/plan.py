@@ -55,7 +55,8 @@ class Plan:
     """The answer to a query.
 
     ``route`` is ``start`` followed by each step's ``target``; ``optimal`` is false when a
-    heuristic ordered more items than the exact search handles.
+    heuristic ordered more items than the exact search handles. ``notes`` say what was
+    skipped or approximated (cycles a ``survey all`` left out, a heuristic order).
     """
 
     query: str
@@ -77,13 +78,15 @@ class Plan:
         """The plan JSON (DESIGN section 5)."""
         return {"status": "ok", "query": self.query, "start": self.start,
                 "optimal": self.optimal, "cost": round(self.cost, 9), "route": self.route,
-                "avoid": list(self.avoid), "steps": [s.to_dict() for s in self.steps]}
+                "avoid": list(self.avoid), "notes": list(self.notes),
+                "steps": [s.to_dict() for s in self.steps]}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Plan":
         """A plan back from its JSON form; ``cost`` and ``route`` are recomputed."""
         return cls(d["query"], d["start"], tuple(PlanStep.from_dict(s) for s in d["steps"]),
-                   bool(d.get("optimal", True)), tuple(d.get("avoid", ())))
+                   bool(d.get("optimal", True)), tuple(d.get("avoid", ())),
+                   tuple(d.get("notes", ())))
 
     def table(self) -> str:
         """A readable table of the steps."""
@@ -109,7 +112,7 @@ class Plan:
             out.append("(already there: no step to take)")
         out.append("")
         out.append("route: " + " ".join(self.route))
-        out += list(self.notes)
+        out += [f"note: {n}" for n in self.notes]
         return "\n".join(out)
 
 

@@ -6,8 +6,13 @@ cycle for ``reach cycle C`` or ``loop C``), plus the cost spent there (the laps 
 ``visit`` and ``survey`` goals make *free blocks*: layers whose order is for the planner to
 choose. The planner minimises the total cost of the whole chain with one dynamic programme
 over these layers: exact for up to :data:`EXACT_LIMIT` items in a free block (Held-Karp over
-subsets), a stated heuristic beyond (nearest neighbour, then moves of single items while they
-help; the plan then says ``optimal: false``).
+subsets), a stated heuristic beyond (:mod:`reasoning.ordering`: nearest neighbour, then 2-opt
+and Or-opt moves; the plan then says ``optimal: false`` and its ``notes`` say so).
+
+A plan is at most ``max_steps`` steps long (:data:`~reasoning.limits.DEFAULT_MAX_STEPS` by
+default): the legs the laps of a query unroll into are counted before anything is planned, the
+steps of the routes as they are built, and :class:`~reasoning.errors.LimitExceeded` is raised
+before the memory is spent.
 
 Route costs between candidate zones come from Prolog (``costs_ix/4``, one Dijkstra search per
 source), the routes themselves from ``route_ix/6`` (Dijkstra stopping at the target). When the chain holds
@@ -16,16 +21,17 @@ no choice at all (only ``reach ZONE`` goals), no cost table is built.
 
 from __future__ import annotations
 
-import difflib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional, Sequence, Union
 
 import numpy as np
 
 from .engine import PrologMission
-from .errors import NoRoute, QueryError
+from .errors import LimitExceeded, NoRoute, QueryError, did_you_mean
+from .limits import DEFAULT_MAX_STEPS
 from .mission import Mission
+from .ordering import heuristic_order
 from .plan import Plan, PlanStep
 from .query import Item, Loop, Query, Reach, Survey, Visit, parse_query
 
@@ -33,7 +39,7 @@ __all__ = ["Reasoner", "EXACT_LIMIT", "MAX_ITEMS"]
 
 EXACT_LIMIT = 12  # items of one visit/survey ordered exactly
 MAX_ITEMS = 2000  # items of one visit/survey at all (each needs one search)
-_HEURISTIC_EVALUATIONS = 20_000
+_MAX_DIAGNOSED = 8  # avoided items tried one by one to explain a "no route"
 
 INF = math.inf
 
@@ -77,9 +83,11 @@ class Reasoner:
     ['a1', 'b1', 'c1', 'b2', 'c2']
     """
 
-    def __init__(self, mission: Mission):
+    def __init__(self, mission: Mission, kb: Optional[PrologMission] = None,
+                 exact_limit: int = EXACT_LIMIT):
         self.mission = mission
-        self.kb = PrologMission(mission)
+        self.kb = PrologMission(mission) if kb is None else kb
+        self.exact_limit = exact_limit  # items ordered exactly (tests lower it)
 
     def close(self) -> None:
         """Unload the mission from Prolog."""
@@ -92,13 +100,15 @@ class Reasoner:
         self.close()
 
     # --- public -------------------------------------------------------------------------
-    def query(self, text: str) -> Plan:
+    def query(self, text: str, max_steps: Optional[int] = DEFAULT_MAX_STEPS) -> Plan:
         """Plan a query (DESIGN section 4).
 
         Parameters
         ----------
         text : str
             The query, e.g. ``"loop small_l 2 times then reach d2 avoiding c3"``.
+        max_steps : int or None
+            The longest plan to build (None: no limit).
 
         Returns
         -------
@@ -109,28 +119,68 @@ class Reasoner:
         QueryError
             Malformed query, unknown zone or cycle, or a contradiction (a target avoided).
         NoRoute
-            No route satisfies the query.
+            No route satisfies the query; when dropping some avoided items would give one,
+            the reason says which.
+        LimitExceeded
+            The plan would be longer than ``max_steps`` steps.
         """
-        return self.plan(parse_query(text))
+        return self.plan(parse_query(text), max_steps)
 
-    def plan(self, query: Query) -> Plan:
-        """Plan an already parsed :class:`~reasoning.query.Query`."""
-        start, avoid, blocks = self._resolve(query)
+    def plan(self, query: Query, max_steps: Optional[int] = DEFAULT_MAX_STEPS) -> Plan:
+        """Plan an already parsed :class:`~reasoning.query.Query` (see :meth:`query`)."""
+        limit = max_steps if max_steps is not None else math.inf
+        start, avoid, blocks, notes = self._resolve(query, limit)
         try:
-            if all(isinstance(b, _Fixed) and len(b.layer.zones) == 1 for b in blocks):
-                chosen, optimal = [(b.layer, b.layer.zones[0]) for b in blocks], True
-            else:
-                chosen, optimal = _Chooser(self.kb, start, avoid, blocks).solve()
-            steps = self._realise(start, avoid, chosen)
+            chosen, optimal, approximated = self._choose(start, avoid, blocks)
+            steps = self._realise(start, avoid, chosen, limit)
         except NoRoute as exc:
-            raise NoRoute(exc.reason + _avoiding(query.avoid), query.text) from None
-        return Plan(query.text, start, tuple(steps), optimal, tuple(sorted(avoid)))
+            reason = exc.reason + _avoiding(query.avoid) + self._cuts(query, limit)
+            raise NoRoute(reason, query.text) from None
+        for goal, count in approximated:
+            notes.append(f"goal {goal}: {count} items ordered by a heuristic (nearest "
+                         "neighbour, then 2-opt and Or-opt moves): not proven optimal")
+        return Plan(query.text, start, tuple(steps), optimal, tuple(sorted(avoid)),
+                    tuple(notes))
+
+    def _choose(self, start, avoid, blocks):
+        if all(isinstance(b, _Fixed) and len(b.layer.zones) == 1 for b in blocks):
+            return [(b.layer, b.layer.zones[0]) for b in blocks], True, []
+        chooser = _Chooser(self.kb, start, avoid, blocks, self.exact_limit)
+        with np.errstate(all="ignore"):  # inf marks the unreachable: no warning on stderr
+            chosen, optimal = chooser.solve()
+        return chosen, optimal, chooser.approximated
+
+    def _cuts(self, query: Query, limit) -> str:
+        """Which avoided items cut every route: those whose removal alone gives one back."""
+        if not query.avoid:
+            return ""
+
+        def solvable(avoid) -> bool:
+            try:
+                start, av, blocks, _ = self._resolve(replace(query, avoid=tuple(avoid)), limit)
+                self._choose(start, av, blocks)
+                return True
+            except (NoRoute, QueryError, LimitExceeded):
+                return False
+
+        items = query.avoid
+        if len(items) <= _MAX_DIAGNOSED:
+            alone = [str(it) for k, it in enumerate(items)
+                     if solvable(items[:k] + items[k + 1:])]
+            if len(alone) == 1:
+                return f"; avoiding {alone[0]} cuts every route (without it there is one)"
+            if alone:
+                return (f"; avoiding any of {', '.join(alone)} cuts every route (without "
+                        "any one of them there is one)")
+        if len(items) > 1 and solvable(()):
+            return "; the avoided items together cut every route (without them there is one)"
+        return ""
 
     # --- resolution ---------------------------------------------------------------------
     def _zone(self, item: Item) -> str:
         m = self.mission
         if item.name not in m.zones:
-            hint = _hint(item.name, m.zones)
+            hint = did_you_mean(item.name, m.zones)
             if not hint and item.name in m.cycles:
                 hint = f" ({item.name} is a cycle: write 'cycle {item.name}')"
             raise QueryError(f"unknown zone '{item.name}'{hint}", item.column)
@@ -139,7 +189,7 @@ class Reasoner:
     def _cycle(self, item: Item) -> str:
         m = self.mission
         if item.name not in m.cycles:
-            hint = _hint(item.name, m.cycles)
+            hint = did_you_mean(item.name, m.cycles)
             if not hint and item.name in m.zones:
                 hint = f" ({item.name} is a zone)"
             raise QueryError(f"unknown cycle '{item.name}'{hint}", item.column)
@@ -165,8 +215,10 @@ class Reasoner:
             raise QueryError(f"loop {c}: its zone {blocked[0]} is avoided", item.column)
         return _Layer(cycle.zones, goal, f"cycle {c}", (c, times), times * cycle.lap_cost)
 
-    def _resolve(self, query: Query) -> tuple[str, set[str], list[_Block]]:
+    def _resolve(self, query: Query, limit=math.inf):
+        """(start, avoided zones, blocks, notes) of a query; counts the laps' legs first."""
         m = self.mission
+        notes: list[str] = []
         start = self._zone(query.start) if query.start is not None else m.start
         avoid: set[str] = set()
         for item in query.avoid:
@@ -195,22 +247,37 @@ class Reasoner:
                                                  str(item)))
                 blocks.append(_free_or_fixed(layers, g))
             elif isinstance(goal, Survey):
-                layers = []
+                layers, skipped = [], []
                 for c, cycle in m.cycles.items():
                     if not any(z in avoid for z in cycle.zones):
                         layers.append(_Layer(cycle.zones, g, f"cycle {c}", (c, goal.times),
                                              goal.times * cycle.lap_cost))
+                    else:
+                        skipped.append(c)
                 if not layers:
                     raise QueryError("survey all: every cycle has an avoided zone")
+                if skipped:
+                    shown = ", ".join(skipped[:10]) + (
+                        f" and {len(skipped) - 10} more" if len(skipped) > 10 else "")
+                    notes.append(f"goal {g}: survey all skips {len(skipped)} cycle"
+                                 f"{'s' if len(skipped) > 1 else ''} with avoided zones: "
+                                 f"{shown}")
                 blocks.append(_free_or_fixed(layers, g))
         for b in blocks:
             if isinstance(b, _Free) and len(b.layers) > MAX_ITEMS:
                 raise QueryError(f"goal {b.goal}: {len(b.layers)} items to order; at most "
                                  f"{MAX_ITEMS} are planned in one goal")
-        return start, avoid, blocks
+        # The legs the laps unroll into are known now: refuse before building anything.
+        laps = sum(layer.laps[1] * len(m.cycles[layer.laps[0]].legs)
+                   for b in blocks for layer in (b.layers if isinstance(b, _Free) else (b.layer,))
+                   if layer.laps is not None)
+        if laps > limit:
+            raise LimitExceeded(f"the plan would be longer than {limit} steps (its laps alone "
+                                f"run {laps} legs); ask for fewer laps or raise --max-steps")
+        return start, avoid, blocks, notes
 
     # --- realisation --------------------------------------------------------------------
-    def _realise(self, start: str, avoid: set[str], chosen) -> list[PlanStep]:
+    def _realise(self, start: str, avoid: set[str], chosen, limit=math.inf) -> list[PlanStep]:
         m = self.mission
         steps_by_index = m.steps
         out: list[PlanStep] = []
@@ -221,12 +288,18 @@ class Reasoner:
                 if found is None:
                     raise NoRoute(f"no route from {here} to {zone}")
                 _, step_ids, _ = found
+                if len(out) + len(step_ids) > limit:
+                    raise LimitExceeded(f"the plan would be longer than {limit} steps; raise "
+                                        "--max-steps or ask for less")
                 for sid in step_ids:
                     out.append(_plan_step(steps_by_index[sid], layer.goal, None))
                 here = zone
             if layer.laps is not None:
                 cycle_id, times = layer.laps
                 lap = m.cycles[cycle_id].lap_from(zone)
+                if len(out) + times * len(lap) > limit:
+                    raise LimitExceeded(f"the plan would be longer than {limit} steps; raise "
+                                        "--max-steps or ask for less")
                 for k in range(1, times + 1):
                     for leg in lap:
                         out.append(_plan_step(leg, layer.goal, k))
@@ -246,11 +319,6 @@ def _avoiding(items: Sequence[Item]) -> str:
     return (" avoiding " + ", ".join(str(i) for i in items)) if items else ""
 
 
-def _hint(name: str, known) -> str:
-    close = difflib.get_close_matches(name, list(known)[:5000], n=1)
-    return f" (did you mean '{close[0]}'?)" if close else ""
-
-
 class _Chooser:
     """The dynamic programme that picks, for each layer, the zone where that part ends.
 
@@ -258,8 +326,11 @@ class _Chooser:
     the least cost of the chain so far ending there (inf: impossible).
     """
 
-    def __init__(self, kb: PrologMission, start: str, avoid: set[str], blocks: list[_Block]):
+    def __init__(self, kb: PrologMission, start: str, avoid: set[str], blocks: list[_Block],
+                 exact_limit: int = EXACT_LIMIT):
         self.kb = kb
+        self.exact_limit = exact_limit
+        self.approximated: list[tuple[int, int]] = []  # (goal, items) ordered by the heuristic
         self.avoid = avoid
         self.blocks = blocks
         zones = [start]
@@ -293,7 +364,7 @@ class _Chooser:
             before = cost
             if isinstance(b, _Fixed):
                 cost, back = self.fixed(cost, b.layer)
-            elif len(b.layers) <= EXACT_LIMIT:
+            elif len(b.layers) <= self.exact_limit:
                 cost, back = self.held_karp(cost, b)
             else:
                 cost, back = self.heuristic(cost, b)
@@ -383,82 +454,25 @@ class _Chooser:
         return new, back
 
     def heuristic(self, cost: np.ndarray, block: _Free):
-        """Order many layers: nearest neighbour, then moves of single items while they help.
-
-        The moves are judged with each layer's zone fixed (the one the last exact pass over
-        the current order chose); a pass of :meth:`fixed` over the new order then re-chooses
-        the zones, and the two alternate until the order settles.
-        """
+        """Order many layers with :func:`reasoning.ordering.heuristic_order`, then choose
+        their zones exactly for that order (a pass of :meth:`fixed` per layer)."""
         self.optimal = False
-        layers = list(block.layers)
-        k = len(layers)
-
-        def chain(order):
-            c, backs = cost, []
-            for j in order:
-                c, b = self.fixed(c, layers[j])
-                backs.append(b)
-            return c, backs
-
-        # Which layers can follow which at all (some zone of one reaches some zone of the
-        # other). Reachability is transitive, so taking next only a layer from which every
-        # layer still left is reachable never paints the order into a corner.
-        zone_sets = [[self.pos[z] for z in layer.zones] for layer in layers]
-        reach = np.array([[bool(np.isfinite(self.matrix(a, b)).any()) for b in zone_sets]
-                          for a in zone_sets])
-        order, left, c = [], set(range(k)), cost
-        while left:
-            best = None
-            for j in sorted(left):
-                if not all(reach[j, r] for r in left if r != j):
-                    continue
-                cj, _ = self.fixed(c, layers[j])
-                v = cj.min()
-                if math.isfinite(v) and (best is None or v < best[0]):
-                    best = (v, j, cj)
-            if best is None:
-                raise NoRoute(self.why(cost, block))
-            order.append(best[1])
-            left.discard(best[1])
-            c = best[2]
+        self.approximated.append((block.goal, len(block.layers)))
+        layers = block.layers
+        slots = [(j, self.pos[z]) for j, layer in enumerate(layers) for z in layer.zones]
+        spos = [p for _, p in slots]
         src = np.flatnonzero(np.isfinite(cost))
-        budget = max(2000, 400_000 // k)
-        for _ in range(5):
-            end, backs = chain(order)
-            if not np.isfinite(end).any():
-                break
-            # the zone each layer ends at in the best chain for this order
-            zone_at, p = [None] * k, int(np.argmin(end))
-            for i in range(k - 1, -1, -1):
-                part, p = backs[i](p)
-                zone_at[order[i]] = self.pos[part[0][1]]
-            first = {j: float((cost[src] + self.matrix(src, [zone_at[j]])[:, 0]).min())
-                     for j in range(k)}
-            dist = {j: self.row(zone_at[j]) for j in range(k)}
-
-            def path_cost(o):
-                total = first[o[0]]
-                for a, b in zip(o, o[1:]):
-                    total += dist[a][zone_at[b]]
-                return total
-
-            best_cost, moved, evaluations = path_cost(order), False, 0
-            improved = True
-            while improved and evaluations < budget:
-                improved = False
-                for i in range(k):
-                    for j in range(k):
-                        if i == j or evaluations >= budget:
-                            continue
-                        trial = order[:i] + order[i + 1:]
-                        trial.insert(j, order[i])
-                        evaluations += 1
-                        v = path_cost(trial)
-                        if v < best_cost - 1e-9:
-                            order, best_cost, improved, moved = trial, v, True, True
-            if not moved:
-                break
-        new, backs = chain(order)
+        entry = (cost[src][:, None] + self.matrix(src, spos)).min(axis=0)
+        seq = heuristic_order(entry, self.matrix(spos, spos),
+                              np.array([j for j, _ in slots], dtype=np.int64))
+        if seq is None:
+            raise NoRoute(self.why(cost, block))
+        c, backs = cost, []
+        for s in seq:
+            c, b = self.fixed(c, layers[slots[s][0]])
+            backs.append(b)
+            if b is None:
+                raise NoRoute(self.why(cost, block))
 
         def back(p):
             part = []
@@ -466,7 +480,7 @@ class _Chooser:
                 sub, p = b(p)
                 part[:0] = sub
             return part, p
-        return new, back
+        return c, back
 
     def why(self, before: np.ndarray, block: _Block) -> str:
         """Why no position can end this block: the first part nothing reaches."""

@@ -26,12 +26,13 @@ from dataclasses import dataclass
 from typing import Optional, Union
 
 from .errors import QueryError
+from .limits import MAX_LAPS
 
 __all__ = ["Item", "Reach", "Visit", "Loop", "Survey", "Goal", "Query", "parse_query",
            "KEYWORDS", "MAX_TIMES", "MAX_QUERY_LENGTH"]
 
 KEYWORDS = frozenset("from reach visit all loop time times survey then avoiding cycle".split())
-MAX_TIMES = 1000  # laps in one goal
+MAX_TIMES = MAX_LAPS  # laps in one goal (reasoning.limits)
 MAX_QUERY_LENGTH = 10_000
 _TOKEN = re.compile(r"\s*(?:(?P<word>[A-Za-z][A-Za-z0-9_]*)|(?P<int>[0-9]+)|(?P<comma>,))")
 _SPACE = re.compile(r"\s*\Z")

@@ -24,6 +24,8 @@ from typing import Optional
 
 import yaml
 
+from .errors import short_text
+
 __all__ = ["Node", "YamlError", "compose", "MAX_DEPTH"]
 
 MAX_DEPTH = 64  # nesting levels; a mission needs five
@@ -84,12 +86,12 @@ class Node:
         if self.kind == "seq":
             return "a list"
         if self.tag == "tag:yaml.org,2002:str" or not self.plain:
-            return f"the text '{_short(self.value)}'"
+            return f"the text '{short_text(self.value)}'"
         if self.value in _NULL:
             return "nothing (null)"
         if self.value in _BOOL:
             return f"the boolean '{self.value}'"
-        return f"'{_short(self.value)}'"
+        return f"'{short_text(self.value)}'"
 
     def number(self) -> Optional[float]:
         """The scalar as a finite or infinite float, or None when it is not a plain number."""
@@ -118,11 +120,6 @@ class Node:
 
     def is_null(self) -> bool:
         return self.kind == "scalar" and self.plain and self.value in _NULL
-
-
-def _short(text: str, limit: int = 40) -> str:
-    text = text.replace("\n", " ")
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _mark_line(mark) -> Optional[int]:
@@ -262,7 +259,7 @@ def _check_duplicates(root: Node) -> None:
             if key.kind != "scalar":
                 raise YamlError("a mapping key must be a plain name, not a collection", key.line)
             if key.value in first:
-                raise YamlError(f"duplicate key '{_short(key.value)}' (first at line "
+                raise YamlError(f"duplicate key '{short_text(key.value)}' (first at line "
                                 f"{first[key.value]})", key.line)
             first[key.value] = key.line
             todo.append(value)

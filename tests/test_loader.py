@@ -195,9 +195,9 @@ def test_huge_integer_version_is_a_mission_error():
 
 @pytest.mark.parametrize("speed", ["0", "0.0", "-1", "-0.5"])
 def test_speed_must_be_positive(speed):
-    """Zero or negative cruise speed is refused."""
+    """Zero, negative or vanishing cruise speed is refused (reasoning.limits.MIN_SPEED)."""
     text = replaced("speed: 2.0", f"speed: {speed}")
-    assert_error(text, line_of(text, f"speed: {speed}"), "speed", "greater than 0")
+    assert_error(text, line_of(text, f"speed: {speed}"), "speed", "at least 0.001")
 
 
 @pytest.mark.parametrize("heading", ["360", "360.0", "-0.5", "-90", "720"])

@@ -1,0 +1,389 @@
+"""The compiled-mission cache: a large mission file read once, then reloaded in a fraction of
+the time while its content and the program stay the same.
+
+An entry is two files in the cache folder, named by a key: the SHA-256 of the program version
+(the package version, the sources of :mod:`reasoning` and ``prolog/gozone.pl``, the Python and
+SWI-Prolog versions), the mission file's folder (relative bathymetry paths resolve against it)
+and the file's bytes:
+
+- ``KEY.mission``: the validated :class:`~reasoning.mission.Mission` in ``marshal`` form (plain
+  tuples, numbers and strings: nothing there is code), behind a magic line and the SHA-256
+  of the rest, which also records the SHA-256 of the facts file;
+- ``KEY.qlf``: the mission's Prolog file (:func:`~reasoning.compiler.compile_mission`, in a
+  module named after the key) quick-compiled by SWI-Prolog, which loads it about twenty times
+  faster than it consults the same facts. A quick-load file is code: the cache folder is
+  trusted as the program itself is (it is the user's own), and the file is only loaded when
+  its SHA-256 matches the one the ``.mission`` file recorded.
+
+Each file is written to a temporary name in the same folder and renamed into place, the facts
+quick-load file first, so concurrent writers never expose half a file and a reader never
+pairs a mission with another one's facts. An entry whose checksum, format or content does not match is ignored,
+removed and rebuilt. The folder is ``$GOZONE_CACHE/missions`` when ``GOZONE_CACHE`` is set
+(``off`` or an empty value turn the cache off), else ``$XDG_CACHE_HOME/gozone/missions`` or
+``~/.cache/gozone/missions``. Files smaller than :data:`MIN_BYTES` are not cached: they load
+faster than an entry would.
+
+Examples
+--------
+>>> import os
+>>> cache_dir({"GOZONE_CACHE": "/tmp/gz"})
+'/tmp/gz/missions'
+>>> cache_dir({"GOZONE_CACHE": "off"}) is None
+True
+>>> cache_dir({"XDG_CACHE_HOME": "/c", "HOME": "/h"})
+'/c/gozone/missions'
+"""
+
+from __future__ import annotations
+
+import hashlib
+import marshal
+import os
+import sys
+import tempfile
+from functools import lru_cache
+from pathlib import Path
+from collections.abc import Mapping, Sequence
+from typing import Optional
+
+from .compiler import rules_path, until_value
+from .errors import MissionError
+from .loader import _MAX_FILE_BYTES, load_mission, mission_from_bytes, read_bytes
+from .mission import (Crosses, Cycle, CycleStability, Detection, Elapsed, ElapsedAs, Mission,
+                      Safety, Step, Zone)
+
+__all__ = ["cache_dir", "open_reasoner", "load_cached", "MIN_BYTES", "FORMAT"]
+
+MIN_BYTES = 256 * 1024  # smaller mission files are read directly
+FORMAT = 1  # of the entries; part of the key
+_MAGIC = b"gozone-mission-cache\n"
+
+
+def cache_dir(environ: Optional[Mapping[str, str]] = None) -> Optional[str]:
+    """The cache folder for compiled missions, or None when the cache is turned off."""
+    env = os.environ if environ is None else environ
+    if "GOZONE_CACHE" in env:
+        root = env["GOZONE_CACHE"]
+        if root.strip() in ("", "off", "0", "none"):
+            return None
+        return os.path.join(root, "missions")
+    base = env.get("XDG_CACHE_HOME") or os.path.join(env.get("HOME") or str(Path.home()),
+                                                     ".cache")
+    return os.path.join(base, "gozone", "missions")
+
+
+@lru_cache(maxsize=1)
+def program_version() -> str:
+    """What a cache entry depends on besides the mission file: this program, exactly."""
+    h = hashlib.sha256(f"format {FORMAT}\n{sys.version}\n".encode())
+    try:
+        from importlib.metadata import version
+        h.update(version("gozone").encode())
+    except Exception:  # pragma: no cover - a bare checkout
+        h.update(b"unknown")
+    here = Path(__file__).resolve().parent
+    for source in sorted(here.glob("*.py")) + [rules_path()]:
+        h.update(source.name.encode() + b"\0" + source.read_bytes())
+    from .engine import janus
+    h.update(str(janus.query_once("current_prolog_flag(version, V)")["V"]).encode())
+    return h.hexdigest()
+
+
+def _key(data: bytes, base_dir: str) -> str:
+    h = hashlib.sha256(program_version().encode() + b"\0" + base_dir.encode() + b"\0")
+    h.update(data)
+    return h.hexdigest()
+
+
+# --- the mission as plain data ---------------------------------------------------------------
+def _step_row(s: Step) -> tuple:
+    return (s.index, s.kind, s.source, s.target, s.heading, until_value(s.until), s.cost,
+            s.cycle, s.timeout, s.heading_auto, s.line)
+
+
+def _mission_rows(m: Mission) -> tuple:
+    return (m.name, m.start, m.speed, m.origin, (m.detection.hysteresis, m.detection.confirm),
+            m.timeout_factor, m.bathymetry,
+            (m.safety.sensor_timeout, m.safety.min_depth, m.safety.max_duration),
+            [(c, s.lap_factor, s.capture_radius, s.certified) for c, s in m.stability.items()],
+            list(m.warnings),
+            [(z.id, z.east, z.north, z.cycle, z.line) for z in m.zones.values()],
+            [(c.id, c.line, [_step_row(s) for s in c.legs]) for c in m.cycles.values()],
+            [_step_row(s) for s in m.transitions])
+
+
+def _make(cls, values: dict):
+    # The frozen dataclasses of reasoning.mission, filled without running their __init__ once
+    # per object: the rows were validated when the entry was written.
+    obj = object.__new__(cls)
+    obj.__dict__.update(values)
+    return obj
+
+
+def _until(row: tuple):
+    kind = row[0]
+    if kind == "elapsed":
+        return Elapsed(row[1])
+    if kind == "elapsed_as":
+        return ElapsedAs((row[1], row[2]), row[3] if len(row) > 3 else None)
+    if kind == "crosses":
+        return Crosses(row[1], None if row[2] == "either" else row[2])
+    raise ValueError(f"unknown arrival condition {kind!r}")
+
+
+def _step(row: tuple, untils: dict) -> Step:
+    index, kind, source, target, heading, until, cost, cycle, timeout, auto, line = row
+    u = untils.get(until)
+    if u is None:
+        u = untils[until] = _until(until)
+    return _make(Step, {"index": index, "kind": kind, "source": source, "target": target,
+                        "heading": heading, "until": u, "cost": cost, "cycle": cycle,
+                        "timeout": timeout, "heading_auto": auto, "line": line})
+
+
+class _Rows(Mapping):
+    """A read-only mapping id -> object over stored rows, each object made on first use: a
+    query on a 10^5-zone mission touches a few hundred of them."""
+
+    def __init__(self, rows: list, make):
+        self._rows = rows
+        self._make = make
+        self._pos = {row[0]: i for i, row in enumerate(rows)}
+        self._made: dict = {}
+
+    def __getitem__(self, key):
+        obj = self._made.get(key)
+        if obj is None:
+            obj = self._made[key] = self._make(self._rows[self._pos[key]])
+        return obj
+
+    def __contains__(self, key) -> bool:
+        return key in self._pos
+
+    def __iter__(self):
+        return iter(self._pos)
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    def __reduce__(self):  # pickled (e.g. to a worker) as the plain dict it stands for
+        return (dict, (dict(self.items()),))
+
+
+class _Steps(Sequence):
+    """A read-only sequence of steps over stored rows, each step made on first use."""
+
+    def __init__(self, rows: list, untils: dict):
+        self._rows = rows
+        self._untils = untils
+        self._made: dict = {}
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return tuple(self[j] for j in range(*i.indices(len(self._rows))))
+        if i < 0:
+            i += len(self._rows)
+        obj = self._made.get(i)
+        if obj is None:
+            obj = self._made[i] = _step(self._rows[i], self._untils)
+        return obj
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    def __add__(self, other):
+        return tuple(self) + tuple(other)
+
+    def __radd__(self, other):
+        return tuple(other) + tuple(self)
+
+    def __reduce__(self):
+        return (tuple, (tuple(self),))
+
+
+class _CachedMission(Mission):
+    """A mission read back from the cache: the same data, its objects made on demand."""
+
+    @property
+    def steps(self):
+        """Every direct move, legs first then transitions (see :attr:`Mission.steps`)."""
+        return self._all_steps
+
+    def __reduce__(self):
+        fields = {f: getattr(self, f) for f in self.__dataclass_fields__}
+        fields["zones"] = dict(self.zones)
+        fields["cycles"] = dict(self.cycles)
+        fields["transitions"] = tuple(self.transitions)
+        return (_plain_mission, (fields,))
+
+
+def _plain_mission(fields: dict) -> Mission:
+    return Mission(**fields)
+
+
+def _mission_from_rows(rows: tuple, path: str) -> Mission:
+    (name, start, speed, origin, detection, timeout_factor, bathymetry, safety, stability,
+     warnings, zone_rows, cycle_rows, transition_rows) = rows
+    untils: dict = {}
+    leg_rows = [leg for _, _, legs in cycle_rows for leg in legs]
+    all_steps = _Steps(leg_rows + transition_rows, untils)
+    first_leg = {}
+    n = 0
+    for cid, _, legs in cycle_rows:
+        first_leg[cid] = n
+        n += len(legs)
+
+    def make_zone(row):
+        zid, east, north, cycle, line = row
+        return _make(Zone, {"id": zid, "east": east, "north": north, "cycle": cycle,
+                            "line": line})
+
+    def make_cycle(row):
+        cid, line, legs = row
+        k = first_leg[cid]
+        return Cycle(cid, tuple(all_steps[k + i] for i in range(len(legs))), line)
+
+    mission = _CachedMission(
+        name=name, zones=_Rows(zone_rows, make_zone), cycles=_Rows(cycle_rows, make_cycle),
+        transitions=_Steps(transition_rows, untils), start=start, speed=speed,
+        origin=None if origin is None else tuple(origin), detection=Detection(*detection),
+        timeout_factor=timeout_factor, bathymetry=bathymetry, safety=Safety(*safety),
+        stability={c: CycleStability(a, b, cert) for c, a, b, cert in stability},
+        path=path, warnings=tuple(warnings))
+    object.__setattr__(mission, "_all_steps", all_steps)
+    return mission
+
+
+# --- entries ---------------------------------------------------------------------------------
+def _sha(path: str) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 22), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _module(key: str) -> str:
+    return f"gz_cache_{key[:24]}"
+
+
+def _read_entry(folder: str, key: str, path: str) -> Optional[tuple[Mission, str]]:
+    """(mission, quick-load file) of a sound entry, or None (missing; corrupt: removed)."""
+    mission_file = os.path.join(folder, key + ".mission")
+    qlf_file = os.path.join(folder, key + ".qlf")
+    try:
+        with open(mission_file, "rb") as f:
+            blob = f.read()
+    except OSError:
+        return None
+    try:
+        head = blob[:len(_MAGIC)]
+        digest = blob[len(_MAGIC):len(_MAGIC) + 64]
+        body = blob[len(_MAGIC) + 65:]
+        if head != _MAGIC or hashlib.sha256(body).hexdigest().encode() != digest:
+            raise ValueError("checksum")
+        entry_key, qlf_sha, rows = marshal.loads(body)
+        if entry_key != key or _sha(qlf_file) != qlf_sha:
+            raise ValueError("the quick-load file does not match")
+        return _mission_from_rows(rows, path), qlf_file
+    except Exception:  # corrupt or foreign: ignore it, and make room for a sound one
+        _remove(mission_file, qlf_file)
+        return None
+
+
+def _remove(*paths: str) -> None:
+    for p in paths:
+        try:
+            os.unlink(p)
+        except OSError:
+            pass
+
+
+def _write_entry(folder: str, key: str, mission: Mission) -> str:
+    """Write the entry of ``mission``; returns its quick-load file, already loaded here."""
+    from .compiler import compile_mission
+    from .engine import _QCOMPILE, _lock, janus
+
+    os.makedirs(folder, exist_ok=True)
+    fd, source = tempfile.mkstemp(dir=folder, prefix=f".{key[:16]}.", suffix=".pl")
+    compiled = source[:-3] + ".qlf"
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(compile_mission(mission, module=_module(key)))
+        with _lock:
+            janus.query_once(_QCOMPILE, {"File": source})  # writes `compiled`, loads the module
+        qlf_sha = _sha(compiled)
+        os.replace(compiled, os.path.join(folder, key + ".qlf"))
+    finally:
+        _remove(source, compiled)
+    body = marshal.dumps((key, qlf_sha, _mission_rows(mission)))
+    blob = _MAGIC + hashlib.sha256(body).hexdigest().encode() + b"\n" + body
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{key[:16]}.", suffix=".mission")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(blob)
+        os.replace(tmp, os.path.join(folder, key + ".mission"))
+    except BaseException:
+        _remove(tmp)
+        raise
+    return os.path.join(folder, key + ".qlf")
+
+
+def load_cached(path, folder: Optional[str] = None, min_bytes: int = MIN_BYTES):
+    """The mission at ``path`` and its Prolog knowledge base, from the cache when it can.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A mission file.
+    folder : str, optional
+        The cache folder (default :func:`cache_dir`; None there: no cache).
+    min_bytes : int
+        Files smaller than this are read directly, not cached.
+
+    Returns
+    -------
+    (Mission, PrologMission, str)
+        The mission, its knowledge base and how they were obtained: ``"cached"``,
+        ``"stored"`` (read, then written to the cache) or ``"direct"``.
+
+    Raises
+    ------
+    MissionError
+        As :func:`reasoning.loader.load_mission`.
+    """
+    from .engine import PrologMission
+
+    shown = os.fspath(path)
+    folder = cache_dir() if folder is None else folder
+    try:
+        size = os.path.getsize(shown)
+    except OSError:
+        size = -1  # load_mission reports it
+    if folder is None or size < min_bytes or size > _MAX_FILE_BYTES:
+        mission = load_mission(shown)
+        return mission, PrologMission(mission), "direct"
+    data = read_bytes(shown)
+    key = _key(data, os.path.dirname(os.path.abspath(shown)))
+    found = _read_entry(folder, key, shown)
+    if found is not None:
+        mission, qlf_file = found
+        try:
+            return mission, PrologMission(mission, qlf=(qlf_file, _module(key))), "cached"
+        except Exception:  # the quick-load file did not load: a corrupt entry after all
+            _remove(os.path.join(folder, key + ".mission"), qlf_file)
+    mission = mission_from_bytes(data, shown)
+    try:
+        qlf_file = _write_entry(folder, key, mission)
+    except Exception:  # a read-only or full disk, a failed compilation: answer uncached
+        return mission, PrologMission(mission), "direct"
+    return mission, PrologMission(mission, qlf=(qlf_file, _module(key))), "stored"
+
+
+def open_reasoner(path, folder: Optional[str] = None, min_bytes: int = MIN_BYTES):
+    """A :class:`~reasoning.planner.Reasoner` for the mission file at ``path``, through the
+    cache (see :func:`load_cached`)."""
+    from .planner import Reasoner
+
+    mission, kb, _ = load_cached(path, folder, min_bytes)
+    return Reasoner(mission, kb=kb)
