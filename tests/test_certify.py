@@ -1,0 +1,356 @@
+"""Certificates of stability (``gozone certify``, discover/certify.py, DESIGN 10).
+
+Analytic bottoms: a parabolic bowl where a triangle of 3 headings contracts, a circular bowl
+where opposite headings (and 3 headings) are neutral. The certified lap factors are checked
+against finite differences of an independent float lap map (vehicles.bathymetry's
+``first_crossing``), on the nominal bottom and on bottoms shifted within the stated errors;
+the float lap map of the certificate against a slow ray march.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+
+from discover.certify import (NO_BOUNCE, NOT_CONTRACTION, certify_cycle, cycle_model,
+                              float_crossing, float_lap)
+from discover.intervals import BottomGrid
+from gozone_runtime.cli import main
+from reasoning import load_mission, parse_mission
+from vehicles.bathymetry import Bathymetry
+
+BOUNDS = (-80, -40, 40, 80)
+
+
+def parabola(e, n):
+    """Isobaths are parabolas opening south: they curve, so bounces forget errors."""
+    return 1.0 + 0.02 * n + 0.0005 * e * e
+
+
+def bowl(e, n):
+    """A circular bowl, 6 m deep in the middle: every isobath a circle."""
+    return 6.0 - (e * e + n * n) / 400.0
+
+
+TRIANGLE = """\
+gozone: 1
+name: tri
+detection: {hysteresis: 0.05, confirm: 1}
+zones: {a: [-17, 33], b: [8, 58], c: [8, 18]}
+cycles:
+  tri:
+    - {from: a, to: b, heading: 45, until: {crosses: 2.2, going: deeper}}
+    - {from: b, to: c, heading: 180, until: {crosses: 1.4, going: shallower}}
+    - {from: c, to: a, heading: 300, until: {crosses: 1.8, going: deeper}}
+"""
+
+# opposite headings in the bowl: the vehicle runs up and down one chord, wherever it started
+OPPOSITE = """\
+gozone: 1
+name: chord
+detection: {hysteresis: 0.05, confirm: 1}
+zones: {n: [5, 34], s: [5, -34]}
+cycles:
+  chord:
+    - {from: s, to: n, heading: 0, until: {crosses: 3.0, going: shallower}}
+    - {from: n, to: s, heading: 180, until: {crosses: 3.0, going: shallower}}
+"""
+
+# three headings on one circle: each chord map is a reflection, the lap an isometry
+BOWL3 = """\
+gozone: 1
+name: bowl3
+detection: {hysteresis: 0.05, confirm: 1}
+zones: {a: [-17.3, 30], b: [34.6, 0], c: [-17.3, -30]}
+cycles:
+  tri3:
+    - {from: c, to: a, heading: 0, until: {crosses: 3.0, going: shallower}}
+    - {from: a, to: b, heading: 120, until: {crosses: 3.0, going: shallower}}
+    - {from: b, to: c, heading: 240, until: {crosses: 3.0, going: shallower}}
+"""
+
+
+@pytest.fixture(scope="module")
+def parabola_bottom():
+    return Bathymetry.from_function(parabola, BOUNDS, 1.0)
+
+
+@pytest.fixture(scope="module")
+def triangle():
+    return parse_mission(TRIANGLE, "tri.yaml")
+
+
+@pytest.fixture(scope="module")
+def certified(triangle, parabola_bottom):
+    return certify_cycle(triangle, "tri", parabola_bottom, heading_error=0.5, depth_error=0.01)
+
+
+# --- an independent float lap map, from vehicles.bathymetry -------------------------------
+
+def _unit(h):
+    return np.array([math.sin(math.radians(h)), math.cos(math.radians(h))])
+
+
+def independent_lap(bathy, start, legs, bias=0.0, offset=0.0):
+    """One lap with Bathymetry.first_crossing; ``offset`` shifts the bottom (as an isobath
+    read ``offset`` metres shallower), ``bias`` turns every heading."""
+    p = np.asarray(start, dtype=float)
+    for heading, depth, going in legs:
+        hit = bathy.first_crossing(p[0], p[1], heading + bias, depth - offset, going,
+                                   max_distance=200.0, step=0.05)
+        assert hit is not None
+        p = np.array(hit)
+    return p
+
+
+TRI_LEGS = [(45, 2.2, "deeper"), (180, 1.4, "shallower"), (300, 1.8, "deeper")]
+
+
+def independent_factor(bathy, legs, start, bias=0.0, offset=0.0, eps=0.02):
+    """Lap factor by finite differences: converge by plain iteration, then start two laps
+    on the last isobath at +/- eps across the last heading."""
+    p = np.asarray(start, dtype=float)
+    for _ in range(60):
+        p = independent_lap(bathy, p, legs, bias, offset)
+    last_heading, last_depth, last_going = legs[-1]
+    u = _unit(last_heading + bias)
+    n = np.array([u[1], -u[0]])
+    prev = independent_lap(bathy, p, legs[:-1], bias, offset)  # the last leg's start
+    ends = []
+    for w in (-eps, eps):
+        q = bathy.first_crossing(*(prev + w * n), last_heading + bias, last_depth - offset,
+                                 last_going, max_distance=200.0, step=0.05)
+        ends.append(float(n @ (independent_lap(bathy, q, legs, bias, offset) - p)))
+    return (ends[1] - ends[0]) / (2 * eps), p
+
+
+# --- the float lap map against a slow ray march --------------------------------------------
+
+def slow_crossing(bathy, start, heading, depth, going, hysteresis, step=0.005):
+    """March 5 mm at a time; arm on the near side beyond the hysteresis, fire beyond."""
+    u = _unit(heading)
+    side = 1 if going == "deeper" else -1
+    armed = False
+    previous = None
+    for k in range(int(200 / step)):
+        p = np.asarray(start) + k * step * u
+        f = side * (bathy.depth(*p) - depth)
+        if not armed:
+            armed = f < -hysteresis
+        elif f >= 0:
+            t = previous / (previous - f)  # linear between the last two samples
+            return np.asarray(start) + (k - 1 + t) * step * u
+        previous = f
+    return None
+
+
+def test_float_crossing_agrees_with_a_slow_ray_march(parabola_bottom, triangle):
+    grid = BottomGrid.of(parabola_bottom)
+    rng = np.random.default_rng(3)
+    for _ in range(6):
+        start = np.array([rng.uniform(-20, 10), rng.uniform(20, 40)])
+        for heading, depth, going in TRI_LEGS:
+            ours, why = float_crossing(grid, start, heading, depth,
+                                       1 if going == "deeper" else -1, 0.05)
+            slow = slow_crossing(parabola_bottom, start, heading, depth, going, 0.05)
+            if slow is None:
+                assert ours is None
+            else:
+                assert ours is not None, why
+                assert np.hypot(*(ours - slow)) < 2e-3
+
+
+def test_float_lap_agrees_with_the_independent_lap(parabola_bottom, triangle):
+    model = cycle_model(triangle, "tri")
+    grid = BottomGrid.of(parabola_bottom)
+    points, why = float_lap(grid, model, (-17.0, 33.0))
+    assert why == ""
+    other = independent_lap(parabola_bottom, (-17.0, 33.0), TRI_LEGS)
+    assert np.hypot(*(points[-1] - other)) < 1e-3
+
+
+def test_float_crossing_never_bounces_on_unknown_ground():
+    """A NaN band across the ray: the isobath beyond it is not reached."""
+    x = np.arange(0.0, 41.0)
+    y = np.arange(0.0, 11.0)
+    z = np.tile(1.0 + 0.05 * x, (len(y), 1))
+    z[:, 10:13] = np.nan
+    grid = BottomGrid(x, y, z)
+    hit, why = float_crossing(grid, (1.0, 5.0), 90.0, 2.0, 1)
+    assert hit is None and why == "unknown"
+    hit, why = float_crossing(grid, (15.0, 5.0), 90.0, 2.0, 1)  # beyond the band: fine
+    assert hit is not None and abs(hit[0] - 20.0) < 1e-6
+
+
+# --- certificates on analytic bottoms ----------------------------------------------------
+
+def test_contracting_triangle_is_certified(certified):
+    assert certified.certified, certified.reason
+    lo, hi = certified.lap_factor
+    assert 0.0 <= lo <= hi < 1.0
+    assert certified.capture_radius > 0.1
+    assert certified.failed is None
+
+
+def test_certified_lap_factor_brackets_finite_differences(certified, parabola_bottom):
+    """The nominal bottom and bottoms shifted within the errors: each one's finite-difference
+    lap factor (an independent float computation) lies in the certified interval."""
+    lo, hi = certified.derivative
+    zone = (-17.0, 33.0)
+    for bias, offset in ((0.0, 0.0), (0.4, 0.008), (-0.3, -0.01), (0.5, -0.005)):
+        fd, _ = independent_factor(parabola_bottom, TRI_LEGS, zone, bias, offset)
+        assert lo - 1e-6 <= fd <= hi + 1e-6, (bias, offset, fd, (lo, hi))
+
+
+def test_exact_certificate_is_tight(triangle, parabola_bottom):
+    cert = certify_cycle(triangle, "tri", parabola_bottom)
+    fd, _ = independent_factor(parabola_bottom, TRI_LEGS, (-17.0, 33.0))
+    lo, hi = cert.derivative
+    assert cert.certified and lo - 1e-6 <= fd <= hi + 1e-6
+    assert hi - lo < 1e-3  # no errors: the enclosure is narrow
+
+
+def test_starts_within_the_capture_radius_converge(certified, parabola_bottom):
+    fixed = np.array(certified.bounces["a"])
+    r = certified.capture_radius
+    for dx, dy in ((r, 0), (0, -r), (-0.7 * r, 0.7 * r)):
+        p = fixed + 0.99 * np.array([dx, dy])
+        for _ in range(8):
+            p = independent_lap(parabola_bottom, p, TRI_LEGS)
+        assert np.hypot(*(p - fixed)) < 0.05
+
+
+def test_large_depth_error_is_not_certified(triangle, parabola_bottom):
+    cert = certify_cycle(triangle, "tri", parabola_bottom, depth_error=0.5)
+    assert not cert.certified
+    assert cert.failed in ("no bounce", "tangent crossing", "image not inside the region",
+                           "not a contraction")
+
+
+@pytest.mark.parametrize("text, cycle", [(OPPOSITE, "chord"), (BOWL3, "tri3")])
+@pytest.mark.parametrize("errors", [(0.0, 0.0), (0.5, 0.01)])
+def test_neutral_cycles_are_never_certified(text, cycle, errors):
+    bottom = Bathymetry.from_function(bowl, (-60, -60, 60, 60), 1.0)
+    cert = certify_cycle(parse_mission(text, "n.yaml"), cycle, bottom, *errors)
+    assert not cert.certified
+    assert cert.failed == NOT_CONTRACTION
+    assert cert.lap_factor is None and cert.capture_radius is None
+
+
+def test_dead_reckoning_loop_is_not_a_contraction():
+    mission = parse_mission("""\
+gozone: 1
+name: dr
+zones: {a: [0, 0], b: [10, 0]}
+cycles:
+  dr:
+    - {from: a, to: b, heading: 90, until: {elapsed: 10}}
+    - {from: b, to: a, heading: 270, until: {elapsed: 10}}
+""", "dr.yaml")
+    bottom = Bathymetry.from_function(bowl, (-60, -60, 60, 60), 1.0)
+    cert = certify_cycle(mission, "dr", bottom)
+    assert not cert.certified and cert.failed == NOT_CONTRACTION
+    assert "isobath" in cert.reason
+
+
+def test_unknown_ground_before_the_isobath_is_no_bounce(triangle, parabola_bottom):
+    z = np.array(parabola_bottom.depths)
+    gx, gy = np.meshgrid(parabola_bottom.x, parabola_bottom.y)
+    z[(np.abs(gx - 0.0) < 1.5) & (gy > 45) & (gy < 55)] = np.nan  # on the way a -> b
+    grid = BottomGrid(parabola_bottom.x, parabola_bottom.y, z)
+    cert = certify_cycle(triangle, "tri", grid)
+    assert not cert.certified and cert.failed == NO_BOUNCE
+
+
+def test_grid_edge_is_not_an_isobath(triangle):
+    """Cut the grid just north of b: the leg a -> b would have to bounce on the edge."""
+    bottom = Bathymetry.from_function(parabola, (-80, -40, 40, 56), 1.0)
+    cert = certify_cycle(triangle, "tri", bottom)
+    assert not cert.certified and cert.failed == NO_BOUNCE
+
+
+# --- the command line --------------------------------------------------------------------
+
+@pytest.fixture()
+def mission_file(tmp_path, parabola_bottom):
+    pts = np.column_stack([np.meshgrid(parabola_bottom.x, parabola_bottom.y)[0].ravel(),
+                           np.meshgrid(parabola_bottom.x, parabola_bottom.y)[1].ravel(),
+                           parabola_bottom.depths.ravel()])
+    np.savetxt(tmp_path / "tri_bathy.xyz", pts, fmt="%.6f")
+    text = TRIANGLE.replace("detection:", "# the triangle of test_certify\n"
+                            "bathymetry: tri_bathy.xyz   # a gridded parabola\ndetection:")
+    path = tmp_path / "tri.yaml"
+    path.write_text(text + "# a trailing comment\n")
+    return path
+
+
+def test_cli_certifies_and_writes_stability(mission_file, tmp_path, capsys):
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    target = out_dir / "tri_certified.yaml"
+    code = main(["certify", str(mission_file), "--heading-error", "0.5", "--depth-error",
+                 "0.01", "-o", str(target), "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 0
+    assert doc["status"] == "certified"
+    (c,) = doc["cycles"]
+    assert set(c) >= {"id", "certified", "lap_factor", "capture_radius", "failed"}
+    assert c["id"] == "tri" and c["certified"] and c["failed"] is None
+    lo, hi = c["lap_factor"]
+    assert 0 <= lo <= hi < 1 and c["capture_radius"] > 0
+    written = target.read_text()
+    original = mission_file.read_text()
+    assert "# the triangle of test_certify" in written and "# a trailing comment" in written
+    assert "# a gridded parabola" in written
+    # the rest of the file is kept, line for line, but for the bathymetry's moved path
+    kept = [line for line in original.splitlines() if not line.startswith("bathymetry:")]
+    assert all(line in written.splitlines() for line in kept)
+    m = load_mission(target)
+    assert os.path.samefile(m.bathymetry, tmp_path / "tri_bathy.xyz")
+    s = m.stability["tri"]
+    assert s.certified and s.lap_factor == pytest.approx(hi) and \
+        s.capture_radius == pytest.approx(c["capture_radius"])
+    # certifying the copy again updates the map in place (one stability: block)
+    again = out_dir / "again.yaml"
+    assert main(["certify", str(target), "tri", "--depth-error", "0.5", "-o", str(again)]) == 1
+    text = again.read_text()
+    assert text.count("stability:") == 1
+    assert load_mission(again).stability["tri"].certified is False
+    out = capsys.readouterr().out
+    assert "NOT certified" in out
+
+
+def test_cli_neutral_exit_1(tmp_path, capsys):
+    bottom = Bathymetry.from_function(bowl, (-60, -60, 60, 60), 2.0)
+    gx, gy = np.meshgrid(bottom.x, bottom.y)
+    np.savetxt(tmp_path / "bowl.xyz", np.column_stack([gx.ravel(), gy.ravel(),
+                                                      bottom.depths.ravel()]), fmt="%.6f")
+    path = tmp_path / "chord.yaml"
+    path.write_text(OPPOSITE + "bathymetry: bowl.xyz\n")
+    code = main(["certify", str(path), "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 1 and doc["status"] == "not_certified"
+    assert doc["cycles"][0]["failed"] == "not a contraction"
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["certify", "MISSION", "nope"], "unknown cycle 'nope'"),
+    (["certify", "MISSION", "--depth-error", "-1"], "expected a number >= 0"),
+    (["certify", "MISSION", "--heading-error", "90"], "below 45"),
+    (["certify", "MISSION", "--bathymetry", "missing.xyz"], "missing.xyz"),
+    (["certify", "missing.yaml"], "missing.yaml"),
+])
+def test_cli_bad_input_exit_2(mission_file, argv, needle, capsys):
+    argv = [str(mission_file) if a == "MISSION" else a for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("gozone: error:") and needle in err and err.count("\n") == 1
+
+
+def test_cli_refuses_to_overwrite_its_input(mission_file, capsys):
+    assert main(["certify", str(mission_file), "-o", str(mission_file)]) == 2
+    assert "must not overwrite" in capsys.readouterr().err
