@@ -283,6 +283,12 @@ def test_cf_depth_and_elevation_markers(tmp_path):
         ds[name].attrs.update(attrs)
         ds.to_netcdf(path)
         assert Bathymetry.load(path).depth(1.5, 1.0) == expected, (attrs, name)
+    # several grids: the one that says it is the bathymetry (EMODnet holds stdev, min, max...)
+    path = str(tmp_path / "several.nc")
+    xr.Dataset({"stdev": (("y", "x"), values * 0.1), "elevation": (("y", "x"), -values),
+                "interpolations": (("y", "x"), values * 0)},
+               coords={"x": x, "y": y}).to_netcdf(path)
+    assert Bathymetry.load(path).depth(1.5, 1.0) == 2.0
     path = str(tmp_path / "tagged.tif")
     with rasterio.open(path, "w", driver="GTiff", width=4, height=3, count=1, dtype="float64",
                        transform=from_origin(0, 3, 1, 1)) as dst:

@@ -494,7 +494,7 @@ class Bathymetry:
         path : str or path-like
         resolution : float, optional
             Node spacing of the grid, metres. Point files: see :meth:`from_points`. Grids:
-            by default the source's own spacing (in metres at the origin).
+            by default the source's own spacing (in metres at the grid's centre).
         margin : float
             Point files only: see :meth:`from_points`.
         origin : (lat, lon), optional

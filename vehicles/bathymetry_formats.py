@@ -16,7 +16,7 @@ Coordinates
     CRS (NetCDF ``x``/``y`` in metres and no ``grid_mapping``, a GeoTIFF without a CRS) is
     taken as local metres already (east = x, north = y) and is not moved.
     Reprojected grids are resampled bilinearly onto a regular grid at ``resolution`` metres (by
-    default the source's own spacing at the origin, rounded down to two significant digits);
+    default the source's own spacing at its centre, rounded down to two significant digits);
     so are local grids whose axes are not evenly spaced.
 
 Values
@@ -355,6 +355,18 @@ def _sign(name: str, var) -> Optional[float]:
     return None
 
 
+def _mark_score(name: str, var) -> int:
+    """How clearly a variable says it is the bathymetry: 4 for a ``positive`` attribute, 2
+    for a depth or height ``standard_name``, 1 for a depth or elevation name (summed)."""
+    score = 4 if _attr(var, "positive") in ("up", "down") else 0
+    standard = _attr(var, "standard_name")
+    if any(word in standard for word in ("depth", "height", "altitude", "elevation")):
+        score += 2
+    if name.lower() in _DEPTH_NAMES or name.lower() in _ELEVATION_NAMES:
+        score += 1
+    return score
+
+
 def _netcdf_crs(ds, var, path):
     from pyproj import CRS
     from pyproj.exceptions import CRSError
@@ -449,12 +461,15 @@ def read_netcdf(path: Union[str, os.PathLike], *, origin: Optional[tuple] = None
             raise _error("no depth or elevation variable: expected a 2-D variable on lat/lon "
                          "or x/y coordinate axes", path)
         if len(candidates) > 1:
-            marked = [c for c in candidates if _sign(c[0], c[1]) is not None]
-            if len(marked) != 1:
-                names = ", ".join(repr(c[0]) for c in candidates)
+            # the best marked: a 'positive' attribute, then a known standard_name, then a
+            # known name (EMODnet, say, holds 'elevation' beside 'stdev', 'min', 'max'...)
+            scores = [_mark_score(c[0], c[1]) for c in candidates]
+            best = max(scores)
+            if best == 0 or scores.count(best) > 1:
+                names = ", ".join(repr(c[0]) for c, v in zip(candidates, scores) if v == best)
                 raise _error(f"several grids ({names}): mark the bathymetry with a "
                              "'positive' attribute, or keep one", path)
-            candidates = marked
+            candidates = [candidates[scores.index(best)]]
         name, var, dims, kinds = candidates[0]
         east = [d for d in dims if kinds[d] in ("lon", "x")]
         north = [d for d in dims if kinds[d] in ("lat", "y")]
