@@ -4,12 +4,13 @@ One figure: the bathymetry's shading and isobaths with the mission's isobaths hi
 trajectory coloured by lap (grey on the way between cycles); the zones, labelled, at their
 nominal positions; each arrival as a dot in its lap's colour; below it, a strip of the
 echosounder's depth against time with the firings marked (arrivals solid, armings dotted, a
-timeout red).
+timeout or a fault abort red), the injected faults shaded (a clock jump as a dashed line) and a
+grounding marked with a red cross. Times are the simulation's true time, so a clock fault does
+not shift the picture.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Optional
 
 from petri.mission_net import MissionNet
@@ -47,7 +48,10 @@ def plot_simulation(path, mission: Mission, net: MissionNet, bathymetry: Bathyme
 
     # lap of every trajectory sample: the lap of the step being run at that time
     steps = {p.step: p for p in net.places.values() if p.role == "step"}
-    changes = [(f["time"], f["step"] + 1) for f in report.fired
+    true_times = list(getattr(report, "true_times", None) or [])
+    if len(true_times) != len(report.fired):
+        true_times = [f["time"] for f in report.fired]
+    changes = [(tt, f["step"] + 1) for f, tt in zip(report.fired, true_times)
                if net.transitions[f["transition"]].role == "arrive"]
     step_at = np.ones(len(t), dtype=int)
     for time, nxt in changes:
@@ -83,6 +87,10 @@ def plot_simulation(path, mission: Mission, net: MissionNet, bathymetry: Bathyme
             ax.plot(a["east"], a["north"], "o", ms=5, color=colour_of.get(k, "0.3"),
                     mec="black", mew=0.5, zorder=7)
     ax.plot(x[:1], y[:1], marker="*", ms=12, color="gold", mec="black", zorder=8)
+    grounded = getattr(report, "grounded", None)
+    if grounded:
+        ax.plot(grounded["east"], grounded["north"], marker="X", ms=12, color="red",
+                mec="black", zorder=9, label="grounded")
     handles, labels = ax.get_legend_handles_labels()
     seen = {}
     for h, lab in zip(handles, labels):
@@ -95,15 +103,18 @@ def plot_simulation(path, mission: Mission, net: MissionNet, bathymetry: Bathyme
                  f"{report.sim_time:.0f} s; laps {lap_text}", fontsize=10)
 
     inset = fig.add_subplot(grid[1])
-    log = report.depth_log
-    if log:
-        lt = np.array([r[0] for r in log])
-        ld = np.array([math.nan if r[1] is None else r[1] for r in log])
-        inset.plot(lt, ld, lw=0.6, color="navy")
-    for f in report.fired:
+    if len(t):  # the trajectory's sounder column: the latest reading, on the true time
+        inset.plot(t, traj["depth"], lw=0.6, color="navy")
+    for f, tt in zip(report.fired, true_times):
         role = net.transitions[f["transition"]].role
-        style = {"arrive": ("0.2", "-"), "arm": ("0.5", ":"), "timeout": ("red", "-")}[role]
-        inset.axvline(f["time"], color=style[0], ls=style[1], lw=0.6)
+        style = {"arrive": ("0.2", "-"), "arm": ("0.5", ":")}.get(role, ("red", "-"))
+        inset.axvline(tt, color=style[0], ls=style[1], lw=0.6)
+    end = float(t[-1]) if len(t) else report.sim_time
+    for fault in getattr(report, "faults", None) or ():
+        if fault.kind == "clock":
+            inset.axvline(fault.at, color="darkorange", ls="--", lw=0.8)
+        else:
+            inset.axvspan(fault.at, min(fault.end, end), color="darkorange", alpha=0.18, lw=0)
     for level in _isobaths(net):
         inset.axhline(level, color="#b2182b", lw=0.6, ls="--")
     inset.invert_yaxis()
@@ -111,7 +122,7 @@ def plot_simulation(path, mission: Mission, net: MissionNet, bathymetry: Bathyme
     inset.set_ylabel("echosounder (m)", fontsize=8)
     inset.tick_params(labelsize=7)
     inset.set_title("depth under the vehicle; firings: arrivals solid, armings dotted, "
-                    "timeouts red; isobaths dashed", fontsize=8)
+                    "timeouts and aborts red; isobaths dashed; faults orange", fontsize=8)
     fig.savefig(path, bbox_inches="tight")
     plt.close(fig)
     return str(path)

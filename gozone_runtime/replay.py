@@ -13,6 +13,13 @@ net's supervisor on its observations:
 Its firings are compared with those the bag recorded on ``/gozone/state`` (the on-board
 supervisor publishes its state at every firing), when there are any.
 
+A reading counts once, as on board: an observation carries a heading only when a new
+``/sensor_heading`` message came since the previous observation. The supervisor watches the
+compass as well as the echosounder when the bag holds heading messages, so a compass that falls
+silent in the recording aborts the replay as it would have aborted the mission. A bag with no
+readings to replay (no message on the echosounder topic, nor on the observation topic) is bad
+input: :class:`BagError`, naming the topics the bag does hold.
+
 Topics (names are parameters):
 
 =====================  =======================  =============================================
@@ -60,9 +67,11 @@ class ReplayReport:
     differences: list = field(default_factory=list)
     start: Optional[float] = None
     end: Optional[float] = None
+    cause: Optional[str] = None  # the supervisor's abort reason, when it aborted
 
     def to_dict(self) -> dict:
-        return {"status": self.status, "observations": self.observations, "start": self.start,
+        return {"status": self.status, "cause": self.cause,
+                "observations": self.observations, "start": self.start,
                 "end": self.end, "fired": self.fired, "commands": self.commands,
                 "recorded": self.recorded, "differences": self.differences}
 
@@ -88,13 +97,26 @@ def _messages(path, topics: dict):
         raise BagError(f"{path}: not a readable ROS1 bag: {exc}") from None
 
 
-def _has_topic(path, topic: str) -> bool:
+def _bag_topics(path) -> dict:
+    """``{topic: (message type, message count)}`` of a bag; {} when it cannot be read (the
+    reason is reported when the messages are read)."""
     try:
         from rosbags.rosbag1 import Reader
         with Reader(Path(path)) as reader:
-            return any(c.topic == topic for c in reader.connections)
-    except Exception:  # reported with its reason when the messages are read
-        return False
+            return {name: (info.msgtype, info.msgcount) for name, info in reader.topics.items()}
+    except Exception:
+        return {}
+
+
+def _no_readings(path, topics: dict, held: dict) -> BagError:
+    if held:
+        listing = ", ".join(f"{name} ({kind}, {count} messages)"
+                            for name, (kind, count) in sorted(held.items()))
+    else:
+        listing = "no topic at all"
+    return BagError(f"{path}: no readings on the echosounder topic {topics['echosounder']} "
+                    f"(nor on {topics['observation']}); the bag holds {listing}; name the "
+                    f"echosounder's topic with --echosounder-topic")
 
 
 def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
@@ -115,12 +137,18 @@ def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
     Raises
     ------
     BagError
-        When the bag cannot be read.
+        When the bag cannot be read, or holds no readings to replay (the message names the
+        topics it holds).
     """
     topics = {**DEFAULT_TOPICS, **(topics or {})}
-    exact = _has_topic(bag, topics["observation"])
-    sup = Supervisor(net)
-    heading: Optional[float] = None
+    held = _bag_topics(bag)
+    exact = held.get(topics["observation"], (None, 0))[1] > 0
+    count = held.get(topics["echosounder"], (None, 0))[1]
+    if held and not exact and count == 0:
+        raise _no_readings(bag, topics, held)
+    compass = held.get(topics["heading"], (None, 0))[1] > 0
+    sup = Supervisor(net, sensors=("echosounder", "compass") if compass else ("echosounder",))
+    heading: Optional[float] = None  # the latest heading not yet handed to the supervisor
     manual = False
     recorded: list = []
     seen_state = False
@@ -133,6 +161,8 @@ def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
         end = t
         if topic == topics["heading"]:
             heading = float(msg.data)
+            if math.isnan(heading):
+                heading = None
         elif topic == topics["manual"]:
             manual = bool(msg.data)
         elif topic == topics["state"]:
@@ -153,6 +183,7 @@ def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
             else:
                 depth = float(msg.data)
                 obs = Observation(t, None if math.isnan(depth) else depth, heading, manual)
+                heading = None  # a reading counts once
             cmd = sup.step(obs)
             n += 1
             now = (cmd.heading, cmd.speed, cmd.done, cmd.abort)
@@ -160,11 +191,14 @@ def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
                 commands.append({"time": t, "heading": cmd.heading, "speed": cmd.speed,
                                  "done": cmd.done, "abort": cmd.abort})
                 last_cmd = now
+    if start is None and not held:  # unreadable: _messages said why; an empty bag here
+        raise _no_readings(bag, topics, held)
     status = "done" if sup.done else ("aborted" if sup.aborted else "unfinished")
     fired = [{"time": f["t"], "transition": f["transition"], "step": f["step"]}
              for f in sup.fired]
     report = ReplayReport(status, n, fired, commands, recorded if seen_state else None,
-                          start=start, end=end)
+                          start=start, end=end,
+                          cause=getattr(sup, "abort_reason", None) if sup.aborted else None)
     if seen_state:
         report.differences = _compare(fired, recorded, tolerance)
     return report

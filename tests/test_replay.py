@@ -21,8 +21,10 @@ TY_COLO = ROOT / "examples" / "ty_colo.yaml"
 QUERY = "loop small_l 2 times then reach b2"
 
 
-def record_simulated_run(path: Path, *, with_state=True, seed=5, tamper=None):
-    """Fly the mission in the simulator and write what a Folaga would have recorded."""
+def record_simulated_run(path: Path, *, with_state=True, seed=5, tamper=None,
+                         compass_until=None):
+    """Fly the mission in the simulator and write what a Folaga would have recorded (no compass
+    messages from ``compass_until`` s on, when given)."""
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -44,8 +46,9 @@ def record_simulated_run(path: Path, *, with_state=True, seed=5, tamper=None):
         obs = vehicle.observe()
         while not sup.finished and obs.t < 5000:
             ns = int(round((obs.t + 1000.0) * 1e9))  # bag time: 1000 s after the epoch
-            w.write(compass, ns - 1000, store.serialize_ros1(Float64(data=obs.heading),
-                                                             Float64.__msgtype__))
+            if compass_until is None or obs.t < compass_until:
+                w.write(compass, ns - 1000, store.serialize_ros1(Float64(data=obs.heading),
+                                                                 Float64.__msgtype__))
             depth = float("nan") if obs.depth is None else obs.depth
             w.write(sounder, ns, store.serialize_ros1(Float64(data=depth), Float64.__msgtype__))
             before = len(sup.fired)
@@ -103,3 +106,42 @@ def test_replay_cli(tmp_path):
     assert p.returncode == 2
     assert p.stderr.startswith("gozone: error: ") and "junk.bag" in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1
+
+
+def test_a_bag_without_echosounder_readings_exits_2_naming_its_topics(tmp_path):
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    Float64 = store.types["std_msgs/msg/Float64"]
+    bag = tmp_path / "no_sounder.bag"
+    with Writer(bag) as w:
+        compass = w.add_connection("/sensor_heading", Float64.__msgtype__, typestore=store)
+        sonar = w.add_connection("/sonar/range", Float64.__msgtype__, typestore=store)
+        w.add_connection("/sensor_echosounder", Float64.__msgtype__, typestore=store)  # silent
+        for k in range(20):
+            raw = store.serialize_ros1(Float64(data=90.0 + k), Float64.__msgtype__)
+            w.write(compass, 1_000_000_000 * (k + 1), raw)
+            w.write(sonar, 1_000_000_000 * (k + 1) + 10, raw)
+    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "replay", str(TY_COLO), QUERY,
+                        str(bag)], capture_output=True, text=True, timeout=120)
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1, p.stderr
+    assert lines[0].startswith("gozone: error: ") and "no readings" in lines[0]
+    for topic in ("/sensor_heading", "/sonar/range", "/sensor_echosounder"):
+        assert topic in lines[0]
+    # the same bag, told where its sounder is, replays (and its readings never cross 1.5 m)
+    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "replay", str(TY_COLO), QUERY,
+                        str(bag), "--echosounder-topic", "/sonar/range", "--json"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode in (0, 1), p.stderr
+    assert json.loads(p.stdout)["observations"] == 20
+
+
+def test_a_compass_that_falls_silent_in_the_bag_aborts_the_replay(tmp_path):
+    bag = tmp_path / "compass.bag"
+    silent_from = 1000.0 + 100.0  # bag time of the recording's 100th second
+    net, _ = record_simulated_run(bag, with_state=False, compass_until=100.0)
+    report = replay(net, bag)
+    assert report.status == "aborted" and report.cause == "compass_lost"
+    assert 0 <= report.fired[-1]["time"] - silent_from <= 5.0 + 1.0  # sensor_timeout + 1 s

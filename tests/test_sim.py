@@ -416,3 +416,106 @@ def test_params_are_checked():
         FolagaParams(p5=0.0)
     assert FolagaParams().max_speed == pytest.approx(1.0)
     assert FolagaParams().max_turn_rate == pytest.approx(10.0, abs=0.01)
+
+
+# -- faults and land (DESIGN 7 and 8) --------------------------------------------------------
+
+
+def fly_east(cls, faults=(), seconds=20.0, **options):
+    """Observations every 0.2 s of a vehicle heading east over a seabed sloping down."""
+    sim = cls(Plane(b=0.05), heading=90.0, depth_sigma=0.02, compass_sigma=0.5, seed=3,
+              faults=faults, **options)
+    sim.command(Command(heading=90.0, speed=1.0))
+    out = []
+    for _ in range(round(seconds / 0.2)):
+        sim.advance(0.2)
+        out.append((sim.t, sim.observe()))
+    return sim, out
+
+
+@pytest.mark.parametrize("cls", [KinematicSim, FolagaSim])
+def test_echosounder_fault_gives_no_reading_for_its_window_only(cls):
+    _, clean = fly_east(cls)
+    _, faulty = fly_east(cls, faults=["echosounder@5+3"])
+    for (t, a), (_, b) in zip(clean, faulty):
+        if 5.0 <= t < 8.0 - 1e-9:
+            assert b.depth is None, t
+        else:  # outside the window the very readings of the clean run: same random stream
+            assert b.depth == a.depth, t
+        assert (a.t, a.heading, a.east) == (b.t, b.heading, b.east)
+
+
+@pytest.mark.parametrize("cls", [KinematicSim, FolagaSim])
+def test_freeze_repeats_the_last_reading_before_the_fault(cls):
+    _, clean = fly_east(cls)
+    _, faulty = fly_east(cls, faults=["freeze@5"])
+    before = [o.depth for t, o in clean if t < 5.0 - 1e-9][-1]
+    frozen = [o.depth for t, o in faulty if t >= 5.0 - 1e-9]
+    assert frozen and set(frozen) == {before}
+    assert len({o.depth for t, o in clean if t >= 5.0 - 1e-9}) > 10  # the clean one moves on
+
+
+@pytest.mark.parametrize("cls", [KinematicSim, FolagaSim])
+def test_compass_fault_silences_the_heading(cls):
+    _, faulty = fly_east(cls, faults=["compass@4+2", "compass@12"])
+    for t, o in faulty:
+        lost = 4.0 <= t + 1e-9 < 6.0 or t >= 12.0 - 1e-9
+        assert (o.heading is None) == lost, t
+        assert o.depth is not None
+
+
+def test_clock_fault_jumps_the_observed_time_only():
+    sim, faulty = fly_east(KinematicSim, faults=["clock@5:-30", "clock@10:+3600"])
+    _, clean = fly_east(KinematicSim)
+    for (t, o), (_, c) in zip(faulty, clean):
+        jump = (-30.0 if t >= 5.0 - 1e-9 else 0.0) + (3600.0 if t >= 10.0 - 1e-9 else 0.0)
+        assert o.t == pytest.approx(t + jump)
+        assert (o.depth, o.east) == (c.depth, c.east)      # the world does not jump
+    assert sim.t == pytest.approx(20.0) and sim.clock == pytest.approx(3590.0)
+
+
+def test_bad_faults_are_refused():
+    from vehicles.faults import Fault, FaultError
+    with pytest.raises(FaultError, match="unknown fault 'sonar'"):
+        KinematicSim(Plane(), faults=["sonar@3"])
+    with pytest.raises(TypeError):
+        KinematicSim(Plane(), faults=[3.0])
+    with pytest.raises(FaultError):
+        Fault("clock", 3.0, jump=0.0)
+
+
+class Shore(Plane):
+    """Water deepening to the west, land (depth <= 0) east of x = 20 m."""
+
+    def depth(self, east, north):
+        return 2.0 - 0.1 * east
+
+
+@pytest.mark.parametrize("cls", [KinematicSim, FolagaSim])
+def test_a_vehicle_that_reaches_land_is_grounded_and_stays(cls):
+    sim = cls(Shore(), heading=90.0, speed=1.0)
+    sim.command(Command(heading=90.0, speed=1.0))
+    sim.advance(40.0)
+    assert sim.grounded
+    g = sim.grounded_at
+    assert g["depth"] <= 0.0 and 20.0 <= g["east"] < 20.0 + 1.0 * 0.2 + 1e-9  # within a ping
+    assert Shore().depth(g["east"], g["north"]) <= 0.0
+    assert (sim.east, sim.north) == (g["east"], g["north"])                  # stuck there
+    assert max(sim.trajectory.east) == pytest.approx(g["east"])
+    sim.advance(10.0)
+    assert (sim.east, sim.north) == (g["east"], g["north"]) and sim.t == pytest.approx(50.0)
+
+
+def test_off_the_grid_is_unknown_water_not_land():
+    sim = KinematicSim(Holey(a=3.0), heading=90.0, speed=1.0)
+    sim.command(Command(heading=90.0, speed=1.0))
+    obs = sim.advance(30.0)
+    assert obs.depth is None and not sim.grounded and sim.east > 25.0
+
+
+def test_a_silent_sounder_still_finds_land():
+    sim = KinematicSim(Shore(), heading=90.0, speed=1.0, sounder_rate=0.0)
+    sim.command(Command(heading=90.0, speed=1.0))
+    obs = sim.advance(40.0)
+    assert obs.depth is None and sim.pings == 0
+    assert sim.grounded and 20.0 <= sim.grounded_at["east"] < 20.0 + 0.1 + 1e-9

@@ -206,7 +206,7 @@ def test_simulate_cli_plot_and_log(tmp_path):
         assert set(f) == {"time", "transition", "step"}
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
     rows = csv.read_text().splitlines()
-    assert rows[0] == "t,east,north,heading,depth,command_heading,step"
+    assert rows[0] == "t,east,north,heading,depth,command_heading,step,thrust,turn"
     assert len(rows) > 1000
 
 
@@ -230,3 +230,148 @@ def test_folaga_model_and_current_still_fly_the_experiment(ty_colo):
         assert report.status == "done", options
         assert report.laps == {"small_l": 2, "big_l": 2}
         assert arrivals_in_plan_order(plan, net, report) == list(range(1, len(plan.steps) + 1))
+
+
+# -- land, faults, resume in the same world (issue 8) -------------------------------------
+
+SHORE = """\
+gozone: 1
+name: shore
+speed: 1.0
+start: a
+{safety}
+zones:
+  a: [0, 0]
+  b: [30, 0]
+cycles:
+  t:
+    - {{from: a, to: b, heading: 90, until: {{elapsed: 80}}}}
+    - {{from: b, to: a, heading: 270, until: {{elapsed: 80}}}}
+"""
+
+
+def shore(tmp_path, safety=""):
+    """A mission heading east for 80 s at 1 m/s onto a beach: land (depth <= 0) from 60 m."""
+    bathy = tmp_path / "shore.xyz"
+    if not bathy.exists():
+        lines = ["# depth 3 m at a, 5 cm shallower a metre east; land from east 60 m"]
+        for e in range(-20, 101, 5):
+            for n in range(-20, 21, 5):
+                lines.append(f"{e} {n} {3.0 - 0.05 * e:.3f}")
+        bathy.write_text("\n".join(lines) + "\n")
+    path = tmp_path / f"shore{abs(hash(safety))}.yaml"
+    path.write_text(SHORE.format(safety=safety) + f"bathymetry: {bathy}\n")
+    mission = load_mission(path)
+    with Reasoner(mission) as r:
+        net = build_mission_net(r.query("loop t 1 time"), mission)
+    return path, mission, net, Bathymetry.load(bathy)
+
+
+def true_depths(bathy, report):
+    traj = report.trajectory.as_arrays()
+    return bathy.depth_many(traj["east"], traj["north"])
+
+
+def test_a_vehicle_that_reaches_land_ends_grounded(tmp_path):
+    path, mission, net, bathy = shore(tmp_path, "safety: {min_depth: 0}")
+    report = simulate(net, (0.0, 0.0), bathy, SimOptions(seed=2))
+    assert report.status == "grounded" and report.cause == "land"
+    g = report.grounded
+    assert bathy.depth(g["east"], g["north"]) <= 0.0 < bathy.depth(g["east"] - 0.5, g["north"])
+    assert 55.0 < g["t"] < 65.0 and g["depth"] <= 0.0
+    assert any(e["kind"] == "grounded" for e in report.events)
+    d = report.to_dict()
+    assert d["status"] == "grounded" and d["grounded"] == g and d["cause"] == "land"
+    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "simulate", str(path),
+                        "loop t 1 time"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 1, p.stderr
+    assert p.stdout.startswith("grounded after") and "cause: land" in p.stdout
+    assert "grounded at (60." in p.stdout and p.stderr == ""
+
+
+def test_the_safety_block_stops_the_vehicle_before_land(tmp_path):
+    _, mission, net, bathy = shore(tmp_path)          # default safety: min_depth 0.5 m
+    report = simulate(net, (0.0, 0.0), bathy, SimOptions(seed=2))
+    assert report.status == "aborted" and report.cause == "shallow"
+    assert report.grounded is None and min(true_depths(bathy, report)) > 0.0
+    # blind from 30 s (1.5 m of water): the lost sounder stops it before min_depth
+    report = simulate(net, (0.0, 0.0), bathy, SimOptions(seed=2, faults=("echosounder@30",)))
+    assert report.status == "aborted" and report.cause == "echosounder_lost"
+    assert report.fired[-1]["time"] - 30.0 <= mission.safety.sensor_timeout + 1.0
+    assert report.grounded is None
+    assert min(true_depths(bathy, report)) >= mission.safety.min_depth
+    assert [f.text() for f in report.faults] == ["echosounder@30"]
+    assert report.to_dict()["faults"][0]["text"] == "echosounder@30"
+
+
+def test_simulate_cli_fault_options(tmp_path):
+    base = [sys.executable, "-m", "gozone_runtime", "simulate", str(TY_COLO), "loop small_l 1 time"]
+    p = subprocess.run(base + ["--fault", "compass@20+100", "--fault", "clock@5:-30", "--json"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 1, p.stderr
+    doc = json.loads(p.stdout)
+    assert doc["status"] == "aborted" and doc["cause"] == "compass_lost"
+    assert [f["text"] for f in doc["faults"]] == ["compass@20+100", "clock@5:-30"]
+    assert any(e["kind"].startswith("clock") for e in doc["events"])
+    p = subprocess.run(base + ["--fault", "freeze@20"], capture_output=True, text=True,
+                       timeout=120)
+    assert p.returncode == 1 and "cause: echosounder_lost" in p.stdout
+    assert "faults injected: freeze@20" in p.stdout
+    for bad, fragment in (("sonar@3", "unknown fault 'sonar'"), ("clock@3", "clock@T:S"),
+                          ("compass@-2", ">= 0")):
+        p = subprocess.run(base + ["--fault", bad], capture_output=True, text=True, timeout=120)
+        lines = p.stderr.strip().splitlines()
+        assert p.returncode == 2 and len(lines) == 1, p.stderr
+        assert lines[0].startswith("gozone: error: ") and fragment in lines[0]
+
+
+def test_a_clock_fault_run_resumes_to_the_same_end(ty_colo, tmp_path):
+    """The clock stepped back makes the vehicle read the same times twice: the resume finds
+    the firings by true time all the same."""
+    options = SimOptions(seed=5, faults=("clock@100:-60", "clock@400:+3600"))
+    _, net, full = fly(ty_colo, "loop small_l 3 times", options,
+                       journal=tmp_path / "full.jsonl")
+    assert full.status == "done" and full.fired[-1]["time"] > 3600
+    journal = tmp_path / "cut.jsonl"
+    _, _, cut = fly(ty_colo, "loop small_l 3 times", options, journal=journal, t_max=300.0)
+    assert cut.status == "timeout" and 3 <= len(cut.fired) < len(full.fired)
+    _, _, resumed = fly(ty_colo, "loop small_l 3 times", options, journal=journal,
+                        resume=True)
+    assert resumed.resumed_from == len(cut.fired)
+    for key in ("status", "fired", "laps", "arrivals"):
+        assert getattr(resumed, key) == getattr(full, key), key
+
+
+def test_resume_refuses_other_simulation_options(tmp_path):
+    journal = tmp_path / "run.jsonl"
+    base = [sys.executable, "-m", "gozone_runtime", "run", str(TY_COLO), "loop small_l 1 time",
+            "--vehicle", "sim", "--journal", str(journal)]
+    p = subprocess.run(base + ["--seed", "3", "--current", "0.02,0"], capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    before = journal.read_text()
+    for other, fragment in ((["--seed", "4", "--current", "0.02,0"], "--seed 3, this resume has 4"),
+                            (["--seed", "3"], "--current 0.02,0, this resume has 0,0"),
+                            (["--seed", "3", "--current", "0.02,0", "--fault", "compass@9"],
+                             "--fault none, this resume has compass@9")):
+        p = subprocess.run(base + other + ["--resume"], capture_output=True, text=True,
+                           timeout=120)
+        lines = p.stderr.strip().splitlines()
+        assert p.returncode == 2 and len(lines) == 1, p.stderr
+        assert lines[0].startswith("gozone: error: ") and fragment in lines[0], lines[0]
+        assert journal.read_text() == before  # a refused resume writes nothing
+    p = subprocess.run(base + ["--seed", "3", "--current", "0.02,0", "--resume"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+
+
+def test_resume_refuses_another_bathymetry(ty_colo, tmp_path):
+    from gozone_runtime.journal import JournalError
+    mission, r, bathy = ty_colo
+    plan = r.query("loop small_l 1 time")
+    net = build_mission_net(plan, mission)
+    journal = tmp_path / "run.jsonl"
+    simulate(net, (0.0, 0.0), bathy, SimOptions(), journal=journal, t_max=100.0)
+    deeper = Bathymetry(bathy.x, bathy.y, bathy.depths + 0.1)
+    with pytest.raises(JournalError, match="bathymetry"):
+        simulate(net, (0.0, 0.0), deeper, SimOptions(), journal=journal, resume=True)

@@ -1,0 +1,322 @@
+"""The fault campaign (issue 8, DESIGN 6-8): every fault kind injected at every step of the
+bundled missions ends in a safe stop, and clock jumps change nothing.
+
+- echosounder loss, compass loss and a frozen echosounder, injected half-way through each step
+  of ty_colo's experiment and of a short bay query, end ``aborted`` for the lost sensor, within
+  ``safety.sensor_timeout`` + 1 s of the fault; never ``grounded``, never ``done`` (the run is
+  blind);
+- a clock stepped back 30 s or forward 1 h at the same instants neither fires nor postpones a
+  step: the run fires the very transitions of the fault-free run at the same true times, and
+  the events show the jump;
+- a shoreward leg whose echosounder dies anywhere along it stops before ``safety.min_depth``.
+
+The table of outcomes in docs/runtime.md is this campaign's; rerun it with
+``.venv/bin/python tests/test_faults.py --write-docs``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gozone_runtime.simulate import SimOptions, simulate
+from petri.mission_net import build_mission_net
+from reasoning import Reasoner, load_mission
+from vehicles.bathymetry import Bathymetry
+from vehicles.faults import Fault, FaultError, parse_fault
+
+ROOT = Path(__file__).resolve().parent.parent
+DOCS = ROOT / "docs" / "runtime.md"
+
+#: The bundled missions of the campaign: (mission file, query).
+MISSIONS = {
+    "ty_colo": (ROOT / "examples" / "ty_colo.yaml",
+                "loop small_l 2 times then loop big_l 2 times"),
+    "bay": (ROOT / "examples" / "bay.yaml", "loop s 1 time then reach dock"),
+}
+
+#: Fault kinds: name -> text with {T} for the instant.
+KINDS = {
+    "echosounder": "echosounder@{T}",
+    "compass": "compass@{T}",
+    "freeze": "freeze@{T}",
+    "clock -30 s": "clock@{T}:-30",
+    "clock +1 h": "clock@{T}:+3600",
+}
+#: The abort reason a sensor fault must end with.
+CAUSE = {"echosounder": "echosounder_lost", "freeze": "echosounder_lost",
+         "compass": "compass_lost"}
+SEED = 1
+
+
+# --- parsing -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("text, fault", [
+    ("echosounder@120", Fault("echosounder", 120.0)),
+    ("echosounder@120+30", Fault("echosounder", 120.0, 30.0)),
+    ("compass@0.5+2.5", Fault("compass", 0.5, 2.5)),
+    ("freeze@1e2", Fault("freeze", 100.0)),
+    ("clock@60:-30", Fault("clock", 60.0, jump=-30.0)),
+    ("clock@60:+3600", Fault("clock", 60.0, jump=3600.0)),
+    ("  clock@0:1.5 ", Fault("clock", 0.0, jump=1.5)),
+])
+def test_parse_fault_reads_every_form_and_writes_it_back(text, fault):
+    assert parse_fault(text) == fault
+    assert parse_fault(fault.text()) == fault
+    assert fault.to_dict()["text"] == fault.text()
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("sonar@3", "unknown fault 'sonar'"),
+    ("echosounder", "expected"),
+    ("echosounder@", "expected"),
+    ("echosounder@-1", "must be >= 0"),
+    ("echosounder@nan", "expected"),
+    ("echosounder@1e999", "finite"),
+    ("compass@3+0", "duration D must be > 0"),
+    ("compass@3+-2", "duration D must be > 0"),
+    ("freeze@3:4", "expected"),
+    ("clock@3", "clock@T:S"),
+    ("clock@3:0", "not 0"),
+    ("clock@3+4", "clock@T:S"),
+    ("clock@3:inf", "clock@T:S"),
+    ("echosounder@1;rm -rf /", "expected"),
+])
+def test_parse_fault_refuses_bad_text_with_a_clear_message(text, fragment):
+    with pytest.raises(FaultError) as err:
+        parse_fault(text)
+    assert isinstance(err.value, ValueError)
+    assert fragment in str(err.value) and repr(text) in str(err.value)
+
+
+def test_fault_windows():
+    f = parse_fault("echosounder@10+5")
+    assert [f.active(t) for t in (9.9, 10.0, 14.9, 15.0)] == [False, True, True, False]
+    assert parse_fault("compass@10").end == math.inf
+    assert parse_fault("clock@10:-3").active(10.0) and not parse_fault("clock@10:-3").active(9)
+
+
+# --- the campaign ------------------------------------------------------------------------
+
+
+@functools.lru_cache(maxsize=None)
+def mission_setup(name: str):
+    """(mission, plan, net, bathymetry, start, clean report) of a campaign mission."""
+    path, query = MISSIONS[name]
+    mission = load_mission(path)
+    with Reasoner(mission) as r:
+        plan = r.query(query)
+    net = build_mission_net(plan, mission)
+    bathy = Bathymetry.load(mission.bathymetry)
+    z = mission.zones[plan.start]
+    clean = simulate(net, (z.east, z.north), bathy, SimOptions(seed=SEED))
+    assert clean.status == "done", (name, clean.status, clean.cause)
+    return mission, plan, net, bathy, (z.east, z.north), clean
+
+
+def step_windows(net, clean) -> list:
+    """(step, source, target, start, end) of each plan step in the fault-free run (true s)."""
+    places = {p.step: p for p in net.places.values() if p.role == "step"}
+    out, start = [], 0.0
+    for f, tt in zip(clean.fired, clean.true_times):
+        if net.transitions[f["transition"]].role == "arrive":
+            p = places[f["step"]]
+            out.append((f["step"], p.source, p.target, start, tt))
+            start = tt
+    return out
+
+
+def min_true_depth(bathy, report) -> float:
+    traj = report.trajectory.as_arrays()
+    return float(np.nanmin(bathy.depth_many(traj["east"], traj["north"])))
+
+
+def run_fault(name: str, kind: str, at: float):
+    """One run of the campaign: its report, and the outcome row for the table."""
+    mission, plan, net, bathy, start, clean = mission_setup(name)
+    fault = parse_fault(KINDS[kind].format(T=f"{at:g}"))
+    report = simulate(net, start, bathy, SimOptions(seed=SEED, faults=(fault,)))
+    row = {"mission": name, "kind": kind, "at": at, "status": report.status,
+           "cause": report.cause, "delay": None, "shift": None}
+    if kind in CAUSE and report.status == "aborted":
+        row["delay"] = report.fired[-1]["time"] - at  # a sensor fault leaves the clock alone
+    if kind.startswith("clock"):
+        row["shift"] = firing_shift(clean, report)
+    return report, row
+
+
+def firing_shift(clean, report) -> float:
+    """Largest difference of true firing times between two runs that fire alike (inf when
+    they fire other transitions)."""
+    if [f["transition"] for f in clean.fired] != [f["transition"] for f in report.fired]:
+        return math.inf
+    return max((abs(a - b) for a, b in zip(clean.true_times, report.true_times)), default=0.0)
+
+
+def cases():
+    for name in MISSIONS:
+        _, _, net, _, _, clean = mission_setup(name)
+        for step, source, target, t0, t1 in step_windows(net, clean):
+            for kind in KINDS:
+                yield name, step, f"{source} -> {target}", kind, round(0.5 * (t0 + t1), 1)
+
+
+@pytest.fixture(scope="module")
+def campaign():
+    rows = []
+    for name, step, leg, kind, at in cases():
+        report, row = run_fault(name, kind, at)
+        rows.append({**row, "step": step, "leg": leg, "report": report})
+    return rows
+
+
+def test_every_sensor_fault_at_every_step_aborts_in_time(campaign):
+    checked = 0
+    for row in campaign:
+        if row["kind"] not in CAUSE:
+            continue
+        mission = mission_setup(row["mission"])[0]
+        timeout = mission.safety.sensor_timeout
+        what = (row["mission"], row["step"], row["leg"], row["kind"], row["at"])
+        assert row["status"] == "aborted", (what, row["status"], row["cause"])
+        assert row["cause"] == CAUSE[row["kind"]], (what, row["cause"])
+        assert 0.0 <= row["delay"] <= timeout + 1.0, (what, row["delay"])
+        assert row["report"].grounded is None
+        checked += 1
+    assert checked == 3 * sum(1 for r in campaign if r["kind"] == "echosounder")
+    assert checked >= 3 * 20  # both missions, every step
+
+
+def test_clock_jumps_neither_fire_nor_postpone_a_step(campaign):
+    checked = 0
+    for row in campaign:
+        if not row["kind"].startswith("clock"):
+            continue
+        report = row["report"]
+        what = (row["mission"], row["step"], row["kind"], row["at"])
+        assert row["status"] == "done", (what, row["status"], row["cause"])
+        # the same transitions at the same true times, give or take one observation period
+        assert row["shift"] <= 0.2 + 1e-6, (what, row["shift"])
+        jump = [e for e in report.events if "clock" in e["kind"]]
+        assert jump, (what, report.events)
+        checked += 1
+    assert checked >= 2 * 20
+
+
+@pytest.mark.parametrize("name, fraction", [("ty_colo", f) for f in (0.0, 0.3, 0.6, 0.9)]
+                         + [("bay", f) for f in (0.0, 0.5, 0.9)])
+def test_a_shoreward_leg_with_a_dead_sounder_stops_before_min_depth(name, fraction):
+    mission, plan, net, bathy, start, clean = mission_setup(name)
+    shoreward = [w for w, s in zip(step_windows(net, clean), plan.steps)
+                 if s.to_dict()["until"].get("going") == "shallower"]
+    assert shoreward
+    for step, source, target, t0, t1 in shoreward:
+        at = round(t0 + fraction * (t1 - t0), 1)
+        report, row = run_fault(name, "echosounder", at)
+        assert row["status"] == "aborted" and row["cause"] == "echosounder_lost"
+        deepest_need = mission.safety.min_depth
+        assert min_true_depth(bathy, report) >= deepest_need, (step, source, target, at)
+        assert report.grounded is None
+
+
+def crossing_cases():
+    """A freeze 0.1 and 0.3 s before each isobath arrival of the fault-free runs: the
+    detector is then counting its confirmations."""
+    for name in MISSIONS:
+        _, plan, net, _, _, clean = mission_setup(name)
+        for (step, source, target, t0, t1), s in zip(step_windows(net, clean), plan.steps):
+            if "crosses" in s.to_dict()["until"]:
+                for before in (0.1, 0.3):
+                    yield name, step, f"{source} -> {target}", round(t1 - before, 1)
+
+
+def stale_arrivals(net, report, step: int, at: float) -> list:
+    """The arrivals of isobath step ``step`` at or after ``at``: fired on frozen readings."""
+    return [f for f in report.fired if f["step"] == step and f["time"] >= at - 1e-9
+            and net.transitions[f["transition"]].role == "arrive"]
+
+
+def test_a_frozen_sounder_confirms_no_crossing():
+    """The same reading again is not a fresh one: it must not count as a confirmation."""
+    for name, step, leg, at in crossing_cases():
+        net = mission_setup(name)[2]
+        report, row = run_fault(name, "freeze", at)
+        what = (name, step, leg, at)
+        assert stale_arrivals(net, report, step, at) == [], what
+        assert row["status"] == "aborted" and row["cause"] == "echosounder_lost", (what, row)
+
+
+# --- the table in docs/runtime.md --------------------------------------------------------
+
+
+def table(rows) -> str:
+    """The markdown table of outcomes: one line a step, one column a fault kind."""
+    out = ["| mission | step | leg | fault at (s) | " + " | ".join(KINDS) + " |",
+           "| --- | ---: | --- | ---: |" + " --- |" * len(KINDS)]
+    by_step: dict = {}
+    for r in rows:
+        by_step.setdefault((r["mission"], r["step"], r["leg"], r["at"]), {})[r["kind"]] = r
+    for (mission, step, leg, at), cells in by_step.items():
+        shown = []
+        for kind in KINDS:
+            r = cells.get(kind)
+            if r is None:
+                shown.append("")
+            elif r["delay"] is not None:
+                shown.append(f"{r['status']} ({r['cause']}, +{r['delay']:.1f} s)")
+            elif r["shift"] is not None and r["status"] == "done":
+                shown.append(f"done (firings moved {r['shift']:.1f} s)")
+            else:
+                shown.append(f"{r['status']} ({r['cause']})")
+        out.append(f"| {mission} | {step} | {leg} | {at:g} | " + " | ".join(shown) + " |")
+    return "\n".join(out)
+
+
+BEGIN, END = "<!-- fault-campaign:begin -->", "<!-- fault-campaign:end -->"
+
+
+def write_docs(path: Path = DOCS) -> None:
+    rows = []
+    for name, step, leg, kind, at in cases():
+        _, row = run_fault(name, kind, at)
+        rows.append({**row, "step": step, "leg": leg})
+    crossing = ["| mission | step | leg | freeze at (s) | outcome | arrival on frozen readings |",
+                "| --- | ---: | --- | ---: | --- | --- |"]
+    for name, step, leg, at in crossing_cases():
+        report, row = run_fault(name, "freeze", at)
+        stale = stale_arrivals(mission_setup(name)[2], report, step, at)
+        crossing.append(f"| {name} | {step} | {leg} | {at:g} | {row['status']} ({row['cause']}) "
+                        f"| {'yes, at ' + format(stale[0]['time'], 'g') if stale else 'no'} |")
+    text = path.read_text()
+    if BEGIN not in text or END not in text:
+        raise SystemExit(f"{path}: no {BEGIN} ... {END} block to fill")
+    queries = "; ".join(f"{n}: `{q}`" for n, (_, q) in MISSIONS.items())
+    block = (f"{BEGIN}\n<!-- written by `.venv/bin/python tests/test_faults.py --write-docs`"
+             f" -->\n\nSeed {SEED}, default options; {queries}. Each fault is injected half-way"
+             f" through the step (true simulated time); sensor faults last for ever. A cell "
+             f"reads status (cause, time from the fault to the abort); for clock jumps, how "
+             f"far the firings moved from the fault-free run's (true time).\n\n"
+             f"{table(rows)}\n\nA frozen echosounder just before each isobath arrival of the "
+             f"fault-free run (the detector is counting its `confirm` readings; a repeated "
+             f"reading must not count):\n\n" + "\n".join(crossing) + f"\n{END}")
+    text = re.sub(re.escape(BEGIN) + r".*?" + re.escape(END), lambda m: block, text,
+                  flags=re.S)
+    path.write_text(text)
+    print(f"wrote the fault table ({len(rows)} runs) into {path}")
+
+
+if __name__ == "__main__":  # pragma: no cover - the docs' table
+    import netCDF4  # noqa: F401  (before codac, as the test suite does)
+    if sys.argv[1:] == ["--write-docs"]:
+        write_docs()
+    else:
+        rows = [{**run_fault(n, k, a)[1], "step": s, "leg": leg}
+                for n, s, leg, k, a in cases()]
+        print(table(rows))
