@@ -68,6 +68,21 @@ def test_read_points_comments_and_blank_lines(tmp_path):
     assert pts.tolist() == TRIANGLE
 
 
+@pytest.mark.parametrize("header", ["x y z", "east,north,depth", "X;Y;Z(m)", "# c\nE N depth_m"])
+def test_read_points_header_line(tmp_path, header):
+    assert read_points(write(tmp_path, f"{header}\n0 0 1\n10 0 1.5\n0 10 2\n")).tolist() == \
+        TRIANGLE
+
+
+@pytest.mark.parametrize("body, line", [("x y 3\n0 0 1\n10 0 1.5\n0 10 2\n", 1),      # mixed
+                                        ("0 0 1\nx y z\n10 0 1.5\n0 10 2\n", 2),      # late
+                                        ("x y z\nx y z\n0 0 1\n10 0 1.5\n0 10 2\n", 2)])
+def test_read_points_header_only_first(tmp_path, body, line):
+    with pytest.raises(BathymetryError, match="is not a number") as info:
+        read_points(write(tmp_path, body))
+    assert info.value.line == line
+
+
 def test_read_points_byte_order_mark(tmp_path):
     path = write(tmp_path, b"\xef\xbb\xbf0 0 1\n10 0 1.5\n0 10 2\n", mode="wb")
     assert read_points(path).tolist() == TRIANGLE

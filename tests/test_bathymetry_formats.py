@@ -450,6 +450,15 @@ def test_kriging_equals_the_textbook_system(survey, monkeypatch):
     # tiles of 2 nodes give exactly what one tile gives: every node sees its own neighbours
     monkeypatch.setattr(bathymetry_kriging, "TILE_NODES", 2)
     assert np.abs(bathymetry_kriging.krige(survey, nodes, neighbours=12) - ours).max() < 1e-9
+    # and so do tiles halved for a dense survey (at most 30 points per kriging system)
+    monkeypatch.setattr(bathymetry_kriging, "TILE_NODES", 4096)
+    monkeypatch.setattr(bathymetry_kriging, "TILE_POINTS", 30)
+    assert np.abs(bathymetry_kriging.krige(survey, nodes, neighbours=12) - ours).max() < 1e-9
+    grid = np.column_stack([np.repeat(np.arange(10.0, 90.0, 8.0), 10),
+                            np.tile(np.arange(10.0, 90.0, 8.0), 10)])
+    split = bathymetry_kriging.krige(survey, grid, neighbours=12)
+    monkeypatch.setattr(bathymetry_kriging, "TILE_POINTS", 3000)
+    assert np.abs(split - bathymetry_kriging.krige(survey, grid, neighbours=12)).max() < 1e-9
 
 
 def test_kriging_options_and_errors(survey, tmp_path):

@@ -4,7 +4,8 @@ Point files hold one survey point per line, ``east north depth``: metres east an
 mission origin, and the water depth in metres, positive down (zero or negative on land and
 drying ground, which real surveys hold). Fields are separated by spaces, tabs, commas or
 semicolons (runs of blanks count as one separator); ``#`` starts a comment, whole-line or
-trailing; blank lines are ignored::
+trailing; blank lines are ignored, and so is a first line of column names (``x y z``,
+``east,north,depth``), as spreadsheet and GIS exports write it::
 
     # Ty Colo, survey of 2024-06-11
     0.0   0.0   1.02
@@ -151,6 +152,7 @@ def read_points(path: Union[str, os.PathLike]) -> np.ndarray:
     if data.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte-order mark, as some editors write
         data = data[3:]
     rows: list[tuple[float, float, float]] = []
+    seen_header = False
     for number, raw in enumerate(data.split(b"\n"), start=1):
         try:
             line = raw.decode("utf-8")
@@ -158,8 +160,23 @@ def read_points(path: Union[str, os.PathLike]) -> np.ndarray:
             raise BathymetryError(f"not UTF-8 text (byte 0x{raw[e.start]:02x} at column "
                                   f"{e.start + 1})", shown, number) from None
         if line.split("#", 1)[0].strip():
+            if not rows and not seen_header and _is_header(line):
+                seen_header = True  # a first line of column names, as exports write them
+                continue
             rows.append(_parse_line(line, shown, number))
     return _check_points(np.array(rows, dtype=float).reshape(-1, 3), shown)
+
+
+def _is_header(line: str) -> bool:
+    """A line of column names (``x y z``, ``east,north,depth``): no field is a number."""
+    fields = [f for f in _SEPARATOR.split(line.split("#", 1)[0].strip()) if f]
+    for field in fields:
+        try:
+            float(field)
+            return False
+        except ValueError:
+            pass
+    return all(re.fullmatch(r"[A-Za-z_][\w()\[\]./-]*", f) for f in fields)
 
 
 def _parse_line(line: str, path: str, number: int) -> tuple[float, float, float]:

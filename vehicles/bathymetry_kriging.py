@@ -6,9 +6,10 @@ short. Here the semi-variogram is fitted by pykrige on at most :data:`FIT_POINTS
 (a seeded subsample of larger surveys: the fit costs memory in the square of the count), and
 each node is kriged from its ``neighbours`` nearest points (pykrige's moving neighbourhood,
 ``n_closest_points``, compiled backend). The nodes are done in tiles, each tile with a
-:class:`pykrige.ok.OrdinaryKriging` of only the points some node of the tile needs, so that
-memory stays bounded for any survey while every node sees exactly the neighbourhood a single
-kriging of all the points would give it.
+:class:`pykrige.ok.OrdinaryKriging` of only the points some node of the tile needs (tiles are
+halved until that is at most :data:`TILE_POINTS`), so that memory stays bounded for any survey
+while every node sees exactly the neighbourhood a single kriging of all the points would give
+it.
 
 Only :func:`krige` is public; :class:`vehicles.bathymetry.Bathymetry` calls it for
 ``from_points(..., kriging="ordinary")`` and ``load(..., kriging="ordinary")``.
@@ -20,10 +21,11 @@ from typing import Optional
 
 import numpy as np
 
-__all__ = ["krige", "fit_variogram", "FIT_POINTS", "VARIOGRAM_MODELS"]
+__all__ = ["krige", "fit_variogram", "FIT_POINTS", "TILE_NODES", "TILE_POINTS", "VARIOGRAM_MODELS"]
 
 FIT_POINTS = 2000   # points used to fit the semi-variogram
-TILE_NODES = 4096   # grid nodes kriged per pykrige object
+TILE_NODES = 4096   # grid nodes kriged per pykrige object, at most
+TILE_POINTS = 3000  # survey points per pykrige object, at most (unless one node needs more)
 VARIOGRAM_MODELS = ("linear", "power", "gaussian", "spherical", "exponential")
 _SEED = 20200224    # the thinning is reproducible: the same file grids the same way
 _PARAMETER_NAMES = {"linear": ("slope", "nugget"), "power": ("scale", "exponent", "nugget")}
@@ -139,10 +141,18 @@ def krige(points, nodes, *, variogram_model: str = "linear", neighbours: int = 2
     cell = span / max(1.0, np.sqrt(len(at) / TILE_NODES))
     order = np.lexsort((np.floor((at[:, 0] - at[:, 0].min()) / cell),
                         np.floor((at[:, 1] - at[:, 1].min()) / cell)))
-    for start in range(0, len(at), TILE_NODES):
-        tile = order[start:start + TILE_NODES]
+    pending = [order[start:start + TILE_NODES] for start in range(0, len(at), TILE_NODES)]
+    while pending:
+        tile = pending.pop()
         _, near = tree.query(at[tile], k=k)
         used = np.unique(np.asarray(near).reshape(-1))
+        if len(used) > TILE_POINTS and len(tile) > 1:
+            # a dense survey: halve the tile across its longer side until its point set is
+            # small enough for one kriging system (pykrige's memory grows as its square)
+            side = int(np.ptp(at[tile, 1]) > np.ptp(at[tile, 0]))
+            tile = tile[np.argsort(at[tile, side], kind="stable")]
+            pending += [tile[:len(tile) // 2], tile[len(tile) // 2:]]
+            continue
         sub = pts[used]
         try:
             ok = OrdinaryKriging(sub[:, 0], sub[:, 1], sub[:, 2],
