@@ -638,9 +638,15 @@ def _run_riptide(args, out, journal) -> int:
 
     :class:`vehicles.riptide.RiptideBridge` posts DESIRED_HEADING, DESIRED_SPEED and
     DESIRED_DEPTH (re-posted at 2 Hz, inside the Riptide's 3 s motor reset) and reads
-    NAV_HEADING, NAV_DEPTH and NAV_ALTITUDE, through pymoos when it imports, else one streaming
-    ``uXMS`` and ``uPokeDB``. The loop observes twice a second on the host's clock.
+    NAV_HEADING, NAV_DEPTH, NAV_ALTITUDE and MOOS_MANUAL_OVERIDE, through pymoos when it
+    imports, else one streaming ``uXMS`` and ``uPokeDB``. The loop observes twice a second on
+    the host's clock; the supervisor watches the echosounder and the compass (NAV_HEADING),
+    the bridge stops the Riptide itself when NAV data goes stale for the mission's
+    ``safety.sensor_timeout``. Every bridge event goes into the journal (``riptide_KIND``),
+    those of the final stop too.
     """
+    import queue
+
     from vehicles.riptide import RiptideBridge
 
     from .loop import run as run_loop
@@ -649,42 +655,51 @@ def _run_riptide(args, out, journal) -> int:
     found = _validated_net(args, out)
     if found is None:
         return EXIT_NEGATIVE
-    _, _, net = found
+    mission, _, net = found
     previous_term = _sigterm_interrupts()
     bridge = sup = None
+    pending: queue.SimpleQueue = queue.SimpleQueue()  # every event, from any thread
+
+    def forward():
+        while True:
+            try:
+                e = pending.get_nowait()
+            except queue.Empty:
+                return
+            detail = ", ".join(f"{k}={v}" for k, v in e.items() if k not in ("t", "kind", "seq"))
+            sup.report_event(e["t"], f"riptide_{e['kind']}", detail)
+
     try:
         try:
             bridge = RiptideBridge.connect(prefer="auto", host=args.moos_host,
-                                           port=args.moos_port, moos_file=args.moos)
+                                           port=args.moos_port, moos_file=args.moos,
+                                           sensor_timeout=mission.safety.sensor_timeout,
+                                           on_event=pending.put)
         except (OSError, ValueError) as exc:
             raise UsageError(f"cannot reach the Riptide's MOOSDB: {exc}") from None
         sup = (Supervisor.resume(journal, expect=net) if args.resume
-               else Supervisor(net, journal=journal))
+               else Supervisor(net, journal=journal, sensors=("echosounder", "compass")))
         first: list = []
-        forwarded = [0]
 
         def watch(obs, cmd):
             if not first:
                 first.append(obs.t)
-            events = list(bridge.events)
-            for e in events[min(forwarded[0], len(events)):]:
-                detail = ", ".join(f"{k}={v}" for k, v in e.items() if k not in ("t", "kind"))
-                sup.report_event(obs.t, f"riptide_{e['kind']}", detail)
-            forwarded[0] = len(events)
+            forward()
 
         resumed_from = len(sup.fired) if args.resume else None
         result = run_loop(sup, bridge, period=0.5, t_max=math.inf, advance=bridge.advance,
                           on_observation=watch)
     finally:
         if bridge is not None:
-            bridge.close()
+            bridge.close()  # the final stop, posted in full
         if sup is not None:
+            forward()
             sup.close()
         if previous_term is not None:
             signal.signal(signal.SIGTERM, previous_term)
     return _report_run(out, args, "riptide", result, sup, first,
                        [{"t": e["t"], "kind": e["kind"], "message": ", ".join(
-                           f"{k}={v}" for k, v in e.items() if k not in ("t", "kind"))}
+                           f"{k}={v}" for k, v in e.items() if k not in ("t", "kind", "seq"))}
                         for e in bridge.events], resumed_from, journal,
                        own_events=("riptide_",))
 

@@ -21,8 +21,9 @@ from pathlib import Path
 import pytest
 
 from vehicles.protocol import Command, Vehicle
-from vehicles.riptide import (DESIRED_DEPTH, DESIRED_HEADING, DESIRED_SPEED, NAV_ALTITUDE,
-                              NAV_DEPTH, NAV_HEADING, NAV_VARIABLES, Layout, PymoosTransport,
+from vehicles.riptide import (DESIRED_DEPTH, DESIRED_HEADING, DESIRED_SPEED,
+                              MOOS_MANUAL_OVERIDE, NAV_ALTITUDE, NAV_DEPTH, NAV_HEADING,
+                              NAV_VARIABLES, SUBSCRIBED, EventLog, Layout, PymoosTransport,
                               RiptideBridge, ToolsTransport, UxmsParseError, UxmsRow,
                               format_moos_double, import_pymoos, parse_upokedb_after,
                               parse_uxms_header, parse_uxms_row, select_transport)
@@ -113,7 +114,8 @@ class Recording:
     def values(self, name):
         """The distinct successive values received for ``name``."""
         out = []
-        for n, v, _ in self.seen:
+        for update in self.seen:
+            n, v = update[0], update[1]
             if n == name and (not out or out[-1] != v):
                 out.append(v)
         return out
@@ -226,7 +228,8 @@ def test_command_lines_of_the_tools(tmp_path):
         assert wait_until(argv_log.exists)
         argv = json.loads(argv_log.read_text().splitlines()[0])[1:]
         assert argv == ["--serverhost=10.0.0.7", "--serverport=9001", "--mode=streaming",
-                        "--show=time", "--termint=0.25", *NAV_VARIABLES]
+                        "--show=time", "--termint=0.25", *NAV_VARIABLES,
+                        "MOOS_MANUAL_OVERIDE", "MOOS_MANUAL_OVERRIDE"]
         assert tr.upokedb_argv({DESIRED_HEADING: 90.0, DESIRED_SPEED: 1.25}) == [
             FAKE_UPOKEDB, "DESIRED_HEADING=90", "DESIRED_SPEED=1.25", "host=10.0.0.7",
             "port=9001"]
@@ -340,16 +343,19 @@ def test_keepalive_cadence(tmp_path):
         time.sleep(4.0)
     finally:
         bridge.close()
-    ts = [r["t"] for r in pokes(tmp_path, DESIRED_HEADING)]
+    ts = [r["t"] for r in pokes(tmp_path, DESIRED_HEADING)][:-1]  # (the last: the final stop)
     gaps = [b - a for a, b in zip(ts, ts[1:])]
     assert len(ts) >= 7, ts
     assert max(gaps) <= 0.5 + 0.1, gaps
     assert sum(gaps) / len(gaps) == pytest.approx(0.5, abs=0.03)
     assert max(gaps) < 3.0
     assert bridge.transport.poke_failures == 0
-    # pokes overlap, yet the stop posted on close lands after all of them
+    # pokes overlap, yet the stop posted on close lands after all of them, in full
     speeds = sorted(pokes(tmp_path, DESIRED_SPEED), key=lambda r: r["t"])
     assert speeds[-1]["value"] == 0.0 and {r["value"] for r in speeds[:-1]} == {1.0}
+    final = [r for r in pokes(tmp_path) if r["invocation"] == speeds[-1]["invocation"]]
+    assert {r["var"]: r["value"] for r in final} == {DESIRED_HEADING: 90.0, DESIRED_SPEED: 0.0,
+                                                    DESIRED_DEPTH: 0.0}
 
 
 def test_command_changes_propagate(tmp_path):
@@ -367,10 +373,14 @@ def test_command_changes_propagate(tmp_path):
     finally:
         bridge.close()
     after = [r for r in pokes(tmp_path) if r["t"] > first_new]
+    final = after[-1]["invocation"]  # the stop posted on close
     assert {r["value"] for r in after if r["var"] == DESIRED_HEADING} == {200.0}
-    assert {r["value"] for r in after if r["var"] == DESIRED_DEPTH} == {1.5}
+    assert {r["value"] for r in after if r["var"] == DESIRED_DEPTH
+            and r["invocation"] != final} == {1.5}
     assert len([r for r in after if r["var"] == DESIRED_HEADING]) >= 2  # kept alive
-    assert pokes(tmp_path, DESIRED_SPEED)[-1]["value"] == 0.0  # the stop posted on close
+    # closed without done or abort (an interrupted run): stop and surface, in full
+    assert {r["var"]: r["value"] for r in after if r["invocation"] == final} == {
+        DESIRED_HEADING: 200.0, DESIRED_SPEED: 0.0, DESIRED_DEPTH: 0.0}
 
 
 def test_abort_posts_speed_zero_and_surface(tmp_path):
@@ -408,10 +418,12 @@ def test_bursts_and_partial_lines(tmp_path):
     ]}
     rec = Recording(tools(tmp_path, scenario))
     bridge = RiptideBridge(rec, stale_after=5.0)
-    try:
-        assert wait_until(lambda: bridge.observe().depth == pytest.approx(6.75), 8.0)
+    try:  # (the keepalive thread polls the transport meanwhile)
+        assert wait_until(lambda: rec.values(NAV_DEPTH)[-1:] == [2.75], 8.0)
         obs = bridge.observe()
-        assert obs.heading == 20.0
+        assert obs.depth == pytest.approx(6.75) and obs.heading == 20.0
+        obs = bridge.observe()  # nothing new since: a reading counts once
+        assert obs.depth is None and obs.heading is None
     finally:
         bridge.close()
     assert rec.values(NAV_DEPTH) == [1.0, 1.5, 2.1, 2.2, 2.3, 2.4, 2.5, 3.1, 3.2, 3.3, 2.75]
@@ -438,7 +450,7 @@ def test_garbage_lines_are_ignored(tmp_path):
         assert obs.depth == pytest.approx(3.0) and obs.heading == pytest.approx(30.0)
     finally:
         bridge.close()
-    assert {v for _, v, _ in rec.seen} == {30.0, 2.0, 1.0}
+    assert {u[1] for u in rec.seen} == {30.0, 2.0, 1.0}
     assert rec.inner.garbage_lines == 4
 
 
@@ -455,13 +467,13 @@ def test_stale_data_detected_and_recovered(tmp_path):
     bridge = RiptideBridge(tools(tmp_path, scenario), stale_after=0.6)
 
     def depth_events():
-        return [e["kind"] for e in bridge.events if e["variable"] == NAV_DEPTH]
+        return [e["kind"] for e in bridge.events if e.get("variable") == NAV_DEPTH]
     try:
         assert wait_until(lambda: bridge.observe().depth == pytest.approx(3.0), 3.0)
-        # the frozen depth: depth None, heading still there
-        assert wait_until(lambda: bridge.observe().depth is None, 3.0)
-        obs = bridge.observe()
-        assert obs.heading == 45.0 and bridge.stale == {NAV_DEPTH}
+        # the frozen depth: depth None, heading still there (new ones, 10 a second)
+        assert wait_until(lambda: bridge.stale == {NAV_DEPTH}, 3.0)
+        assert wait_until(lambda: bridge.observe().heading == 45.0, 1.0)
+        assert bridge.observe().depth is None
         for _ in range(20):  # many observations, one event for the episode
             bridge.observe()
             time.sleep(0.02)
@@ -469,15 +481,17 @@ def test_stale_data_detected_and_recovered(tmp_path):
         assert wait_until(lambda: bridge.observe().depth == pytest.approx(3.0), 3.0)
         assert depth_events() == ["stale", "fresh"]
         # the silence: everything stale
-        assert wait_until(lambda: bridge.observe().heading is None, 3.0)
-        assert bridge.observe().depth is None and bridge.stale == set(NAV_VARIABLES)
+        assert wait_until(lambda: bridge.stale == set(NAV_VARIABLES), 3.0)
+        obs = bridge.observe()
+        assert obs.depth is None and obs.heading is None
         assert wait_until(lambda: bridge.observe().heading == 45.0, 3.0)
         assert wait_until(lambda: bridge.observe().depth is not None, 1.0)
     finally:
         bridge.close()
     assert depth_events() == ["stale", "fresh", "stale", "fresh"]
     for var in (NAV_HEADING, NAV_ALTITUDE):
-        assert [e["kind"] for e in bridge.events if e["variable"] == var] == ["stale", "fresh"]
+        assert [e["kind"] for e in bridge.events if e.get("variable") == var] == \
+            ["stale", "fresh"]
     assert bridge.stale_events == 4
 
 
@@ -543,8 +557,9 @@ def test_a_failed_poke_is_not_retried_once_superseded(tmp_path):
     try:
         tr.post(DESIRED_HEADING, 1.0)   # invocation 1: will fail
         time.sleep(0.05)
-        tr.post(DESIRED_HEADING, 2.0)   # invocation 2, meanwhile: newer
-        assert wait_until(lambda: tr.pokes_superseded == 1 and tr.pokes_ok == 1, 4.0)
+        tr.post(DESIRED_HEADING, 2.0)   # invocation 2, meanwhile: newer (1 is cancelled)
+        assert wait_until(lambda: tr.pokes_superseded + tr.pokes_cancelled == 1
+                          and tr.pokes_ok == 1, 4.0)
         assert [r["value"] for r in pokes(tmp_path, DESIRED_HEADING)] == [2.0]
     finally:
         tr.close()
@@ -662,7 +677,7 @@ def test_pymoos_selected_when_it_imports(monkeypatch):
     assert comms.calls == [("set_on_connect_callback",), ("set_on_mail_callback",),
                            ("run", "riptide.local", 9001, "gozone_test")]
     assert comms.on_connect() is True
-    assert comms.calls[3:] == [("register", v, 0) for v in NAV_VARIABLES]
+    assert comms.calls[3:] == [("register", v, 0) for v in SUBSCRIBED]
     bridge = RiptideBridge(tr)
     try:
         comms.inbox = [FakeMsg(NAV_DEPTH, 2.0), FakeMsg(NAV_ALTITUDE, 3.5),
@@ -678,7 +693,9 @@ def test_pymoos_selected_when_it_imports(monkeypatch):
         assert wait_until(lambda: [c for c in comms.calls if c[0] == "notify"][:3] == expected)
     finally:
         bridge.close()
-    assert comms.calls[-2:] == [("notify", DESIRED_SPEED, 0.0, 5000.25), ("close", True)]
+    assert comms.calls[-4:] == [("notify", DESIRED_HEADING, 45.0, 5000.25),  # the final stop
+                                ("notify", DESIRED_SPEED, 0.0, 5000.25),
+                                ("notify", DESIRED_DEPTH, 0.0, 5000.25), ("close", True)]
 
 
 def test_pymoos_reads_the_moos_file_and_older_layout(monkeypatch, tmp_path):
@@ -714,3 +731,225 @@ def test_tools_selected_when_pymoos_does_not_import(monkeypatch, tmp_path):
         tr.close()
     with pytest.raises(ValueError):
         select_transport(prefer="ros")
+
+
+# --- safety: fresh readings, lost sensors, the operator, ordered pokes, the final stop ----
+
+class WallRecording(Recording):
+    """A Recording that also notes the wall time (``time.time()``) of each update."""
+
+    def __init__(self, inner):
+        super().__init__(inner)
+        self.wall = []
+
+    def poll(self):
+        got = super().poll()
+        now = time.time()
+        self.wall.extend((now, u) for u in got)
+        return got
+
+
+def test_a_reading_counts_once():
+    """observe() hands each NAV message once: the same reading is not handed again on the next
+    poll, and a message whose MOOS time is not newer is not a reading."""
+    tr = FakeTransport()
+    with RiptideBridge(tr) as bridge:
+        tr.feed(NAV_DEPTH=1.0, NAV_ALTITUDE=2.0, NAV_HEADING=10.0)
+        first, again = bridge.observe(), bridge.observe()
+        assert (first.depth, first.heading) == (3.0, 10.0)
+        assert (again.depth, again.heading) == (None, None)
+        tr.feed(NAV_DEPTH=1.5)  # the vehicle's depth alone is not a new sounding
+        assert bridge.observe().depth is None
+        tr.feed(NAV_HEADING=20.0)
+        assert bridge.observe().heading == 20.0 and bridge.observe().heading is None
+        # (name, value, arrival, MOOS time): only a later MOOS time is a new message
+        now = time.monotonic()
+        tr.updates.extend([(NAV_ALTITUDE, 4.0, now, 50.0)])
+        assert bridge.observe().depth == 5.5
+        tr.updates.extend([(NAV_ALTITUDE, 4.0, now, 50.0), (NAV_ALTITUDE, 9.0, now, 49.0)])
+        assert bridge.observe().depth is None  # a repeat, and an older one
+        assert [e["kind"] for e in bridge.events] == ["moos_time_backwards"]
+        tr.updates.append((NAV_ALTITUDE, 4.0, now, 50.5))
+        assert bridge.observe().depth == 5.5
+
+
+def test_a_spike_seen_once_fires_no_crossing():
+    """One spike of the sounder, then nothing new for four polls: the supervisor (confirm: 3)
+    sees it once and does not fire the crossing. Handed four times -- what observe() did
+    before -- the same spike fires it: the test can fail."""
+    from petri.mission_net import build_mission_net
+    from reasoning import Reasoner, load_mission
+    from gozone_runtime.supervisor import Supervisor
+    from vehicles.protocol import Observation
+
+    mission_text = """gozone: 1
+name: pond
+speed: 0.5
+detection: {hysteresis: 0.1, confirm: 3}
+zones: {a: [0, 0], b: [10, 0], c: [10, 10]}
+cycles:
+  tri:
+    - {from: a, to: b, heading: 90, until: {crosses: 5.0, going: deeper}}
+    - {from: b, to: c, heading: 0, until: {elapsed: 20}}
+    - {from: c, to: a, heading: 225, until: {elapsed: 20}}
+"""
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "pond.yaml"
+        path.write_text(mission_text)
+        mission = load_mission(str(path))
+        with Reasoner(mission) as r:
+            net = build_mission_net(r.query("reach b"), mission)
+
+    def fly(observations):
+        sup = Supervisor(net, sensors=("echosounder", "compass"))
+        for obs in observations:
+            sup.step(obs)
+        return [f["transition"] for f in sup.fired]
+
+    clock = iter(range(1000))
+    tr = FakeTransport()
+    bridge = RiptideBridge(tr, clock=lambda: float(next(clock)) * 0.5)
+    seen = []
+    try:
+        for k in range(8):   # shallow water, a reading each poll
+            tr.feed(NAV_DEPTH=0.0, NAV_ALTITUDE=2.0, NAV_HEADING=90.0)
+            seen.append(bridge.observe())
+        tr.feed(NAV_DEPTH=0.0, NAV_ALTITUDE=9.0, NAV_HEADING=90.0)  # one spike
+        seen.append(bridge.observe())
+        for k in range(4):   # four polls, nothing new from the sounder
+            tr.feed(NAV_HEADING=90.0)
+            seen.append(bridge.observe())
+    finally:
+        bridge.close()
+    assert [o.depth for o in seen].count(9.0) == 1
+    assert not any(t.startswith("arrive") for t in fly(seen))
+    stale = [Observation(t=o.t, depth=9.0 if o.depth is None and k > 8 else o.depth,
+                         heading=o.heading) for k, o in enumerate(seen)]
+    assert any(t.startswith("arrive") for t in fly(stale))
+
+
+def test_stale_nav_stops_the_riptide(tmp_path):
+    """NAV data frozen (uXMS goes on reprinting the last rows, times unchanged): within
+    sensor_timeout (+ 1 s) of the last fresh message the bridge itself posts DESIRED_SPEED 0
+    and DESIRED_DEPTH 0, holds them while the data stays stale, and posts the command again
+    when the data comes back."""
+    scenario = {"interval": 0.1, "then": "stream", "steps": [
+        {"publish": {NAV_HEADING: 90.0, NAV_DEPTH: 1.0, NAV_ALTITUDE: 2.0}},
+        {"stream": 1.0},
+        {"freeze": [NAV_HEADING, NAV_DEPTH, NAV_ALTITUDE]},
+        {"stream": 3.5},
+        {"thaw": [NAV_HEADING, NAV_DEPTH, NAV_ALTITUDE]},
+    ]}
+    env = tool_env(tmp_path, FAKE_UPOKEDB_TICK="0.2")  # uPokeDB's real 5 Hz ticks
+    rec = WallRecording(tools(tmp_path, scenario, env=env))
+    bridge = RiptideBridge(rec, sensor_timeout=1.5)
+    try:
+        bridge.command(Command(heading=90.0, speed=1.0))
+        assert wait_until(lambda: bridge.lost, 5.0)
+        assert wait_until(lambda: not bridge.lost, 5.0)
+        back = time.time()
+        time.sleep(1.2)
+    finally:
+        bridge.close()
+    last_fresh = max(w for w, u in rec.wall if w < back - 1.0)
+    speeds = sorted(pokes(tmp_path, DESIRED_SPEED), key=lambda r: r["t"])
+    assert any(r["value"] == 1.0 for r in speeds if r["t"] < last_fresh)
+    stop = next(r for r in speeds if r["t"] > last_fresh and r["value"] == 0.0)
+    assert stop["t"] - last_fresh <= 1.5 + 1.0, (stop["t"] - last_fresh)
+    together = {r["var"]: r["value"] for r in pokes(tmp_path)
+                if r["invocation"] == stop["invocation"]}
+    assert together == {DESIRED_HEADING: 90.0, DESIRED_SPEED: 0.0, DESIRED_DEPTH: 0.0}
+    held = [r["value"] for r in speeds if stop["t"] <= r["t"] < back]
+    assert len(held) >= 3 and set(held) == {0.0}  # the keepalive holds the stop
+    assert any(r["value"] == 1.0 for r in speeds if r["t"] > back)  # the command again
+    kinds = [e["kind"] for e in bridge.events if e["kind"].startswith("sensor")]
+    assert kinds == ["sensor_lost", "sensor_back"]
+
+
+def test_manual_override_pauses_and_silences_the_bridge(tmp_path):
+    """MOOS_MANUAL_OVERIDE "true" (a string, as pHelmIvP reads it): observations say manual,
+    nothing is posted (a poke on its way is killed), and "false" gives the Riptide back."""
+    scenario = {"interval": 0.1, "then": "stream", "steps": [
+        {"publish": {NAV_HEADING: 90.0, NAV_DEPTH: 1.0, NAV_ALTITUDE: 2.0}},
+        {"stream": 1.0},
+        {"publish": {MOOS_MANUAL_OVERIDE: "true"}},
+        {"stream": 2.0},
+        {"publish": {MOOS_MANUAL_OVERIDE: "FALSE"}},
+    ]}
+    env = tool_env(tmp_path, FAKE_UPOKEDB_TICK="0.2")
+    bridge = RiptideBridge(tools(tmp_path, scenario, env=env))
+    manual = []
+    try:
+        bridge.command(Command(heading=90.0, speed=1.0))
+        end = time.monotonic() + 6.0
+        while time.monotonic() < end and not (True in manual and manual[-1] is False):
+            manual.append(bridge.observe().manual)
+            time.sleep(0.05)
+        time.sleep(1.0)
+    finally:
+        bridge.close()
+    assert manual[0] is False and True in manual and manual[-1] is False
+    on = next(e["t"] for e in bridge.events if e["kind"] == "manual")
+    off = next(e["t"] for e in bridge.events if e["kind"] == "automatic")
+    assert 1.5 < off - on < 2.5
+    applied = [r["t"] for r in pokes(tmp_path)]
+    assert any(t < on for t in applied) and any(t > off for t in applied)
+    assert not [t for t in applied if on + 0.05 < t < off], (on, off)
+
+
+def test_a_superseded_poke_in_flight_is_cancelled(tmp_path):
+    """Heading 90 goes out on a slow uPokeDB (1 s), heading 200 right after on a fast one:
+    the first is killed, so 90 never lands after 200. The same value posted again (the
+    keepalive) does not kill the poke in flight."""
+    env = tool_env(tmp_path, FAKE_UPOKEDB_DELAY_FIRST="1", FAKE_UPOKEDB_DELAY="1.0")
+    tr = tools(tmp_path, env=env)
+    try:
+        tr.post_many([(DESIRED_HEADING, 90.0), (DESIRED_SPEED, 1.0)])
+        time.sleep(0.15)
+        tr.post_many([(DESIRED_HEADING, 200.0), (DESIRED_SPEED, 1.0)])
+        assert wait_until(lambda: tr.pokes_ok == 1 and tr.pokes_cancelled == 1, 4.0)
+        time.sleep(1.2)  # when the slow one would have landed
+        assert [r["value"] for r in pokes(tmp_path, DESIRED_HEADING)] == [200.0]
+        assert [e["kind"] for e in tr.poke_events] == ["poke_cancelled"]
+    finally:
+        tr.close()
+    assert zombie_children() == []
+    env = tool_env(tmp_path / "same", FAKE_UPOKEDB_DELAY_FIRST="1", FAKE_UPOKEDB_DELAY="0.5")
+    (tmp_path / "same").mkdir()
+    tr = tools(tmp_path / "same", env=env)
+    try:
+        tr.post_many([(DESIRED_HEADING, 90.0)])
+        time.sleep(0.15)
+        tr.post_many([(DESIRED_HEADING, 90.0)])  # the keepalive's re-post
+        assert wait_until(lambda: tr.pokes_ok == 2, 4.0)
+        assert tr.pokes_cancelled == 0
+    finally:
+        tr.close()
+
+
+def test_every_event_reaches_the_listener():
+    """Events are numbered; a reader asking for those after the last it saw gets all that
+    are kept and the count of the dropped; the listener gets every one, however many."""
+    got = []
+    log = EventLog(maxlen=3, listener=got.append)
+    for k in range(10):
+        log.append({"kind": "x", "k": k})
+    assert len(log) == 3 and [e["seq"] for e in log] == [8, 9, 10]
+    assert [e["k"] for e in got] == list(range(10))
+    items, lost = log.since(4)
+    assert [e["seq"] for e in items] == [8, 9, 10] and lost == 3
+    # the bridge takes its transport's events as they come, and hands them on
+    tr = FakeTransport()
+    tr.events = EventLog(maxlen=2)
+    tr.events.append({"t": 1.0, "kind": "connected"})
+    seen = []
+    bridge = RiptideBridge(tr, on_event=seen.append)
+    try:
+        for k in range(5):
+            tr.events.append({"t": 2.0 + k, "kind": "mail_error", "k": k})
+    finally:
+        bridge.close()
+    kinds = [(e["kind"], e.get("source")) for e in seen]
+    assert kinds[:6] == [("connected", "transport")] + [("mail_error", "transport")] * 5
+    assert [e["seq"] for e in seen] == list(range(1, len(seen) + 1))

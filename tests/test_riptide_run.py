@@ -24,29 +24,103 @@ cycles:
 """
 
 
-def test_run_on_the_riptide_through_the_moos_tools(tmp_path):
+def tools_env(tmp_path, **extra) -> dict:
+    """PATH with the FAKE uXMS and uPokeDB under their real names, and their settings."""
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir()
     (bin_dir / "uXMS").symlink_to(FIXTURES / "fake_uXMS")
     (bin_dir / "uPokeDB").symlink_to(FIXTURES / "fake_uPokeDB")
-    mission = tmp_path / "pond.yaml"
-    mission.write_text(MISSION)
-    log = tmp_path / "pokes.jsonl"
     env = dict(os.environ)
     env["PATH"] = f"{bin_dir}{os.pathsep}{os.path.dirname(sys.executable)}{os.pathsep}" \
                   f"{env.get('PATH', '')}"
-    env.update(FAKE_UPOKEDB_LOG=str(log),
-               FAKE_UXMS_VALUES="NAV_HEADING=90,NAV_DEPTH=1.5,NAV_ALTITUDE=3.25")
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "run", str(mission),
-                        "reach c", "--vehicle", "riptide", "--journal", str(tmp_path / "j"),
-                        "--json"], capture_output=True, text=True, timeout=120, env=env)
+    env.update(FAKE_UPOKEDB_LOG=str(tmp_path / "pokes.jsonl"), **extra)
+    return env
+
+
+def gozone_run(tmp_path, mission_text, query, env):
+    mission = tmp_path / "pond.yaml"
+    mission.write_text(mission_text)
+    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "run", str(mission), query,
+                        "--vehicle", "riptide", "--journal", str(tmp_path / "j"), "--json"],
+                       capture_output=True, text=True, timeout=120, env=env)
+    journal = [json.loads(line) for line in (tmp_path / "j").read_text().splitlines()]
+    return p, json.loads(p.stdout), journal
+
+
+def poke_log(tmp_path) -> list:
+    return [json.loads(line) for line in (tmp_path / "pokes.jsonl").read_text().splitlines()]
+
+
+def final_invocation(pokes) -> dict:
+    """The variables of the last uPokeDB that poked, as it poked them."""
+    last = max((q for q in pokes if q["applied"]), key=lambda q: q["t"])["invocation"]
+    return {q["var"]: q["value"] for q in pokes if q["invocation"] == last}
+
+
+def test_run_on_the_riptide_through_the_moos_tools(tmp_path):
+    env = tools_env(tmp_path, FAKE_UXMS_VALUES="NAV_HEADING=90,NAV_DEPTH=1.5,NAV_ALTITUDE=3.25")
+    p, doc, journal = gozone_run(tmp_path, MISSION, "reach c", env)
     assert p.returncode == 0, p.stderr
-    doc = json.loads(p.stdout)
     assert doc["status"] == "done" and doc["vehicle"] == "riptide"
     assert [f["transition"] for f in doc["fired"]] == ["arrive_1", "arrive_2"]
-    pokes = [json.loads(line) for line in log.read_text().splitlines()]
+    pokes = poke_log(tmp_path)
     headings = [q["value"] for q in pokes if q["var"] == "DESIRED_HEADING"]
     assert 90.0 in headings and 0.0 in headings  # the two legs' headings were commanded
     speeds = [q for q in pokes if q["var"] == "DESIRED_SPEED"]
     assert speeds[-1]["value"] == 0.0  # done: the Riptide is stopped
     assert any(q["value"] == 0.5 for q in speeds)
+    # the final stop, in full, in one uPokeDB: the heading held, speed 0, the depth held
+    assert final_invocation(pokes) == {"DESIRED_HEADING": 0.0, "DESIRED_SPEED": 0.0,
+                                       "DESIRED_DEPTH": 0.0}
+    events = [r["event"] for r in journal if r.get("kind") == "event"]
+    assert "riptide_final_stop" in events and "riptide_uxms_started" in events
+
+
+LONG_MISSION = MISSION.replace("elapsed: 1.5", "elapsed: 20") + \
+    "safety: {sensor_timeout: 2.0}\n"
+
+
+def test_riptide_manual_override_then_stale_nav_aborts(tmp_path):
+    """On the fakes: MOOS_MANUAL_OVERIDE true for 2 s pauses the mission and silences the
+    bridge; then the NAV data freezes: the Riptide is stopped (DESIRED_SPEED 0,
+    DESIRED_DEPTH 0) within safety.sensor_timeout + 1 s, the mission aborts on the lost
+    sensor, the final stop goes out in full, and every event is in the journal (the failed
+    pokes one by one)."""
+    scenario = {"interval": 0.1, "then": "stream", "steps": [
+        {"publish": {"NAV_HEADING": 90.0, "NAV_DEPTH": 1.0, "NAV_ALTITUDE": 2.0}},
+        {"stream": 1.5},
+        {"publish": {"MOOS_MANUAL_OVERIDE": "true"}},
+        {"stream": 2.0},
+        {"publish": {"MOOS_MANUAL_OVERIDE": "false"}},
+        {"stream": 2.0},
+        {"freeze": ["NAV_HEADING", "NAV_DEPTH", "NAV_ALTITUDE"]},
+    ]}
+    env = tools_env(tmp_path, FAKE_UXMS_SCENARIO_JSON=json.dumps(scenario),
+                    FAKE_UPOKEDB_FAIL_FIRST="3", FAKE_UPOKEDB_TICK="0.2")
+    p, doc, journal = gozone_run(tmp_path, LONG_MISSION, "reach c", env)
+    assert p.returncode == 1, p.stderr
+    assert doc["status"] == "aborted" and doc["fired"][-1]["to"] == "abort", doc["fired"]
+    reasons = [r.get("abort_reason") for r in journal if r.get("kind") == "fire"]
+    assert reasons[-1] in ("echosounder_lost", "compass_lost"), reasons
+    assert 1.5 <= doc["paused"] <= 2.5, doc["paused"]
+    events = [r for r in journal if r.get("kind") == "event"]
+
+    def when(kind):
+        return [e["t"] for e in events if e["event"] == kind]
+
+    (on,), (off,) = when("riptide_manual"), when("riptide_automatic")
+    pokes = poke_log(tmp_path)
+    applied = [q["t"] for q in pokes if q["applied"]]
+    assert not [t for t in applied if on + 0.05 < t < off], (on, off)
+    # the scenario freezes the data 5.5 s after uXMS started (or a little later)
+    frozen = when("riptide_uxms_started")[0] + 1.5 + 2.0 + 2.0
+    speeds = sorted((q for q in pokes if q["applied"] and q["var"] == "DESIRED_SPEED"),
+                    key=lambda q: q["t"])
+    stop = next(q for q in speeds if q["t"] > frozen and q["value"] == 0.0)
+    assert stop["t"] - frozen <= 2.0 + 1.0, stop["t"] - frozen
+    assert all(q["value"] == 0.0 for q in speeds if q["t"] >= stop["t"])
+    assert final_invocation(pokes) == {"DESIRED_HEADING": 90.0, "DESIRED_SPEED": 0.0,
+                                       "DESIRED_DEPTH": 0.0}
+    failed = {q["invocation"] for q in pokes if q["outcome"] == "failed"}
+    assert len(failed) == 3 and len(when("riptide_poke_failed")) == 3
+    assert when("riptide_final_stop")

@@ -99,8 +99,9 @@ from vehicles.protocol import Command, Observation, depth_or_none
 
 __all__ = [
     "NAV_HEADING", "NAV_DEPTH", "NAV_ALTITUDE", "NAV_VARIABLES",
+    "MOOS_MANUAL_OVERIDE", "MOOS_MANUAL_OVERRIDE", "MANUAL_VARIABLES", "SUBSCRIBED",
     "DESIRED_HEADING", "DESIRED_SPEED", "DESIRED_DEPTH", "DESIRED_VARIABLES",
-    "MIN_KEEPALIVE_HZ", "MOTOR_RESET_S",
+    "MIN_KEEPALIVE_HZ", "MOTOR_RESET_S", "EventLog",
     "MoosTransport", "RiptideBridge", "ToolsTransport", "PymoosTransport",
     "select_transport", "import_pymoos", "read_moos_server",
     "Layout", "UxmsRow", "UxmsParseError", "parse_uxms_row", "parse_uxms_header",
@@ -111,6 +112,11 @@ NAV_HEADING = "NAV_HEADING"
 NAV_DEPTH = "NAV_DEPTH"
 NAV_ALTITUDE = "NAV_ALTITUDE"
 NAV_VARIABLES: Tuple[str, ...] = (NAV_HEADING, NAV_DEPTH, NAV_ALTITUDE)
+# The operator's hand: pHelmIvP's own spelling (one R), and the corrected one it also reads.
+MOOS_MANUAL_OVERIDE = "MOOS_MANUAL_OVERIDE"
+MOOS_MANUAL_OVERRIDE = "MOOS_MANUAL_OVERRIDE"
+MANUAL_VARIABLES: Tuple[str, ...] = (MOOS_MANUAL_OVERIDE, MOOS_MANUAL_OVERRIDE)
+SUBSCRIBED: Tuple[str, ...] = NAV_VARIABLES + MANUAL_VARIABLES
 DESIRED_HEADING = "DESIRED_HEADING"
 DESIRED_SPEED = "DESIRED_SPEED"
 DESIRED_DEPTH = "DESIRED_DEPTH"
@@ -119,12 +125,88 @@ DESIRED_VARIABLES: Tuple[str, ...] = (DESIRED_HEADING, DESIRED_SPEED, DESIRED_DE
 MOTOR_RESET_S = 3.0    # the Riptide zeroes its motors after this long without a command
 MIN_KEEPALIVE_HZ = 2.0  # re-posting slower than this leaves too few chances inside 3 s
 
-_EVENTS_KEPT = 1000     # events are kept in bounded deques; the counters keep the totals
+_EVENTS_KEPT = 1000     # events are kept in bounded logs; the counters keep the totals
+
+
+class EventLog:
+    """Events (dicts) in a bounded deque, each numbered in order (``seq``, from 1).
+
+    A reader keeps the last number it saw and asks for what came after (:meth:`since`): it
+    gets every event still kept, and the count of those dropped meanwhile, however many
+    were appended. Iterating, ``len`` and indexing read a snapshot of the kept events. A
+    ``listener`` (settable later) gets every event as it is appended, so that none is lost
+    (the bridge forwards its transport's this way, ``gozone run`` all of them to the journal).
+
+    >>> log = EventLog(maxlen=2)
+    >>> for k in "abc":
+    ...     _ = log.append({"kind": k})
+    >>> [e["kind"] for e in log], log.last_seq
+    (['b', 'c'], 3)
+    >>> events, lost = log.since(0)
+    >>> [e["seq"] for e in events], lost
+    ([2, 3], 1)
+    >>> log.since(3)
+    ([], 0)
+    """
+
+    def __init__(self, maxlen: Optional[int] = None,
+                 listener: Optional[Callable[[dict], None]] = None):
+        self._items: Deque[dict] = deque(maxlen=_EVENTS_KEPT if maxlen is None else maxlen)
+        self._seq = 0
+        self._lock = threading.Lock()
+        self.listener = listener
+
+    def append(self, event: dict) -> dict:
+        """Number ``event`` (its ``seq`` key), keep it, hand it to the listener; returns it."""
+        with self._lock:
+            self._seq += 1
+            event["seq"] = self._seq
+            self._items.append(event)
+        listener = self.listener
+        if listener is not None:
+            listener(event)
+        return event
+
+    @property
+    def last_seq(self) -> int:
+        """The number of the last event appended (0: none yet)."""
+        return self._seq
+
+    def since(self, seq: int) -> Tuple[List[dict], int]:
+        """``(events numbered after seq, how many of those are no longer kept)``."""
+        with self._lock:
+            items = [e for e in self._items if e["seq"] > seq]
+            first = items[0]["seq"] if items else self._seq + 1
+        return items, max(0, first - seq - 1)
+
+    def _snapshot(self) -> List[dict]:
+        with self._lock:
+            return list(self._items)
+
+    def __iter__(self):
+        return iter(self._snapshot())
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __getitem__(self, index):
+        return self._snapshot()[index]
 
 
 # --------------------------------------------------------------------------------------------
 # The transport: how the bridge reaches the MOOSDB
 # --------------------------------------------------------------------------------------------
+
+def _truthy(value) -> bool:
+    """A MOOS flag: the string ``true`` (any case; pHelmIvP's MOOSStrCmp), or a non-zero
+    number."""
+    if isinstance(value, str):
+        return value.strip().lower() == "true"
+    try:
+        return float(value) != 0.0
+    except (TypeError, ValueError):
+        return False
+
 
 def _drain(updates: Deque) -> list:
     """Everything queued so far, oldest first (the reader threads append to ``updates``)."""
@@ -141,10 +223,13 @@ class MoosTransport(Protocol):
     """A way to post to and read from a MOOSDB.
 
     ``post(name, value)`` must not block for long (the keepalive calls it); ``poll()`` returns
-    the updates received since the previous call, oldest first, as ``(name, value, t)`` with
-    ``t`` the ``time.monotonic()`` of arrival; ``close()`` releases everything, and is
-    idempotent. A transport may also offer ``post_many(pairs)`` (one round trip for several
-    variables) and ``now()`` (its clock for ``Observation.t``).
+    the updates received since the previous call, oldest first, as ``(name, value, t)`` or
+    ``(name, value, t, moos_time)`` with ``t`` the ``time.monotonic()`` of arrival and
+    ``moos_time`` the message's own time (None when unknown; a message is new only when its
+    time is); ``close()`` releases everything, and is idempotent. A transport may also offer
+    ``post_many(pairs)`` (one round trip for several variables), ``now()`` (its clock for
+    ``Observation.t``), and ``events`` / ``poke_events`` (:class:`EventLog`), which the bridge
+    takes into its own.
     """
 
     def post(self, name: str, value: float) -> None:
@@ -202,12 +287,13 @@ class Layout:
 class UxmsRow:
     """One row of a uXMS scope report.
 
-    ``value`` is None for a variable never written yet (uXMS prints ``n/a``); ``msg_time`` is
-    the (T)ime column (seconds from the MOOSDB's start to the message), None when not shown.
+    ``value`` is None for a variable never written yet (uXMS prints ``n/a``), text for a
+    string variable; ``msg_time`` is the (T)ime column (seconds from the MOOSDB's start to the
+    message), None when not shown.
     """
 
     name: str
-    value: Optional[float]
+    value: Optional[Any]
     msg_time: Optional[str]
 
 
@@ -228,8 +314,14 @@ def parse_uxms_header(line: str) -> Optional[Layout]:
                   community="(C)ommunity" in tokens)
 
 
-def parse_uxms_row(line: str, names: Iterable[str], layout: Layout) -> Optional[UxmsRow]:
+def parse_uxms_row(line: str, names: Iterable[str], layout: Layout,
+                   strings: Iterable[str] = ()) -> Optional[UxmsRow]:
     """A scope row of one of ``names``, None for any other line (headers, banners, blanks).
+    The value of a variable of ``strings`` is kept as text (quotes removed).
+
+    >>> parse_uxms_row('  MOOS_MANUAL_OVERIDE   12.5   "true"', ["MOOS_MANUAL_OVERIDE"],
+    ...                Layout(time=True), strings=["MOOS_MANUAL_OVERIDE"]).value
+    'true'
 
     Raises
     ------
@@ -256,6 +348,8 @@ def parse_uxms_row(line: str, names: Iterable[str], layout: Layout) -> Optional[
         return UxmsRow(name, None, msg_time)
     if len(text) >= 2 and text[0] == '"' and text[-1] == '"':  # a string posting
         text = text[1:-1]
+    if name in strings:
+        return UxmsRow(name, text, msg_time)  # type: ignore[arg-type]
     try:
         value = float(text)
     except ValueError:
@@ -311,7 +405,8 @@ class ToolsTransport:
     uxms, upokedb : str
         The executables (names looked up on PATH, or paths).
     subscribe : sequence of str
-        Variables to scope (default NAV_HEADING, NAV_DEPTH, NAV_ALTITUDE).
+        Variables to scope (default :data:`SUBSCRIBED`: NAV_HEADING, NAV_DEPTH, NAV_ALTITUDE
+        and the two spellings of the manual override, which are read as text).
     report_interval : float
         ``--termint``: seconds between uXMS reports (uXMS accepts [0, 10]; default 0.2).
     uxms_args : sequence of str, optional
@@ -322,7 +417,9 @@ class ToolsTransport:
     poke_retries : int
         Retries of a failed poke (while its values are still the latest posted).
     poke_workers : int
-        ``uPokeDB`` processes that may run at once.
+        ``uPokeDB`` processes that may run at once. A poke still running when another value
+        of one of its variables is posted is killed (its other variables are posted again
+        unless superseded too): an old heading never lands after a new one.
     confirm_pokes : bool
         Also count as failed a poke whose ``AFTER Poking`` table does not show the value. Off
         by default: that table is printed one app tick after the poke, and may not show it yet.
@@ -336,7 +433,7 @@ class ToolsTransport:
 
     def __init__(self, *, host: str = "localhost", port: int = 9000,
                  moos_file: Optional[str] = None, uxms: str = "uXMS", upokedb: str = "uPokeDB",
-                 subscribe: Sequence[str] = NAV_VARIABLES, report_interval: float = 0.2,
+                 subscribe: Sequence[str] = SUBSCRIBED, report_interval: float = 0.2,
                  uxms_args: Optional[Sequence[str]] = None, poke_timeout: float = 3.0,
                  poke_retries: int = 2, poke_workers: int = 3, confirm_pokes: bool = False,
                  use_pty: bool = True, restart_delay: float = 1.0,
@@ -350,6 +447,7 @@ class ToolsTransport:
         self.host, self.port, self.moos_file = host, int(port), moos_file
         self.uxms, self.upokedb = uxms, upokedb
         self.subscribe: Tuple[str, ...] = tuple(subscribe)
+        self.strings: Tuple[str, ...] = tuple(n for n in self.subscribe if n in MANUAL_VARIABLES)
         self.poke_timeout, self.poke_retries = float(poke_timeout), int(poke_retries)
         self.confirm_pokes, self.use_pty = bool(confirm_pokes), bool(use_pty)
         self.restart_delay = float(restart_delay)
@@ -365,13 +463,13 @@ class ToolsTransport:
                                        for a in uxms_args))
 
         # what uXMS reads
-        self._updates: Deque[Tuple[str, float, float]] = deque(maxlen=max_backlog)
-        self._last_row: Dict[str, Tuple[Optional[str], float]] = {}
+        self._updates: Deque[tuple] = deque(maxlen=max_backlog)
+        self._last_row: Dict[str, Tuple[Optional[str], Any]] = {}
         self.lines_read = 0
         self.rows_parsed = 0
         self.garbage_lines = 0
         self.uxms_starts = 0
-        self.events: Deque[dict] = deque(maxlen=_EVENTS_KEPT)
+        self.events = EventLog()
         self._proc: Optional[subprocess.Popen] = None
         self._fd: Optional[int] = None
         self._proc_lock = threading.Lock()
@@ -384,12 +482,14 @@ class ToolsTransport:
         self._post_count = 0
         self._pokes_closing = False
         self._busy = 0              # workers holding a batch (between retries too)
-        self._running_pokes: set = set()
+        self._running_pokes: Dict[subprocess.Popen, Dict[str, float]] = {}
+        self._cancelled: set = set()  # running pokes killed because superseded
         self.pokes_ok = 0
         self.poke_failures = 0      # failed attempts (each retry counts)
         self.pokes_given_up = 0     # posts abandoned after all retries
         self.pokes_superseded = 0   # failed posts not retried: newer values were posted
-        self.poke_events: Deque[dict] = deque(maxlen=_EVENTS_KEPT)
+        self.pokes_cancelled = 0    # pokes killed in flight: newer values were posted
+        self.poke_events = EventLog()
 
         self._closed = False
         self._launch_uxms()  # fails here (FileNotFoundError ...) on a wrong executable
@@ -509,7 +609,7 @@ class ToolsTransport:
             self._layout = layout
             return
         try:
-            row = parse_uxms_row(line, self.subscribe, self._layout)
+            row = parse_uxms_row(line, self.subscribe, self._layout, self.strings)
         except UxmsParseError:
             self.garbage_lines += 1
             return
@@ -520,7 +620,10 @@ class ToolsTransport:
         if row.msg_time is not None and self._last_row.get(row.name) == key:
             return  # the same message reprinted: nothing new arrived
         self._last_row[row.name] = key
-        self._updates.append((row.name, row.value, now))
+        moos_time = None
+        if row.msg_time not in (None, "n/a"):
+            moos_time = float(row.msg_time)
+        self._updates.append((row.name, row.value, now, moos_time))
 
     def poll(self) -> List[Tuple[str, float, float]]:
         return _drain(self._updates)
@@ -535,15 +638,50 @@ class ToolsTransport:
 
     def post_many(self, pairs: Iterable[Tuple[str, float]]) -> None:
         """Queue ``name = value`` pairs for one ``uPokeDB``; a pair still waiting for a free
-        worker is replaced by a newer value of the same variable."""
+        worker is replaced by a newer value of the same variable, and a ``uPokeDB`` still
+        running with another value of one of these variables is killed first (it has either
+        poked already, before this post, or never will): values land in the order posted."""
+        pairs = [(name, float(value)) for name, value in pairs]
         with self._poke_cv:
             if self._pokes_closing:
                 return
+            new = dict(pairs)
+            for proc, values in self._running_pokes.items():
+                if proc not in self._cancelled and any(
+                        n in values and values[n] != v for n, v in new.items()):
+                    self._cancelled.add(proc)
+                    try:
+                        proc.kill()
+                    except OSError:
+                        pass
             for name, value in pairs:
                 self._post_count += 1
-                self._pending[name] = (float(value), self._post_count)
+                self._pending[name] = (value, self._post_count)
                 self._latest_post[name] = self._post_count
             self._poke_cv.notify_all()  # (drain() waits on this condition too)
+
+    def cancel(self) -> int:
+        """Drop the queued pokes and kill the running ones, none of them to be retried or
+        posted again (the operator has taken the vehicle); returns how many were killed."""
+        with self._poke_cv:
+            names = set(self._pending)
+            for values in self._running_pokes.values():
+                names.update(values)
+            self._pending.clear()
+            self._post_count += 1  # as if newer values had been posted: nothing re-queued
+            for n in names:
+                self._latest_post[n] = self._post_count
+            killed = 0
+            for proc in self._running_pokes:
+                if proc not in self._cancelled:
+                    self._cancelled.add(proc)
+                    killed += 1
+                    try:
+                        proc.kill()
+                    except OSError:
+                        pass
+            self._poke_cv.notify_all()
+        return killed
 
     def _poke_loop(self) -> None:
         while True:
@@ -578,8 +716,39 @@ class ToolsTransport:
         attempt = 0
         while batch:
             attempt += 1
-            values = {name: value for name, (value, _) in batch.items()}
-            ok, reason, output = self._run_poke(values)
+            with self._poke_cv:
+                if attempt > 1 and self._pokes_closing and self._stop.is_set():
+                    return
+                # a newer post of a variable carries it: never launch an old value
+                newer = {n for n, (_, k) in batch.items() if self._latest_post.get(n) != k}
+                dropped = {n: v for n, (v, _) in batch.items() if n in newer}
+                batch = {n: vk for n, vk in batch.items() if n not in newer}
+                values = {name: value for name, (value, _) in batch.items()}
+                if not batch:
+                    if attempt > 1:
+                        self.pokes_superseded += 1
+                    proc = None
+                else:
+                    # launched under the lock, so that post_many sees every running poke
+                    proc, launch_error = self._launch_poke(values)
+            if not batch:
+                if attempt > 1:
+                    self._poke_event("poke_superseded", dropped, attempt)
+                return
+            if proc is None:
+                ok, reason, output = False, f"launch failed: {launch_error}", ""
+            else:
+                ok, reason, output = self._wait_poke(proc, values)
+            if reason == "cancelled":
+                with self._poke_cv:
+                    self.pokes_cancelled += 1
+                    # what was not superseded goes out again (unless something newer waits)
+                    for n, (v, k) in batch.items():
+                        if self._latest_post.get(n) == k and n not in self._pending:
+                            self._pending[n] = (v, k)
+                    self._poke_cv.notify_all()
+                self._poke_event("poke_cancelled", values, attempt)
+                return
             if ok:
                 with self._poke_cv:
                     self.pokes_ok += 1
@@ -594,16 +763,6 @@ class ToolsTransport:
                     self.pokes_given_up += 1
                 self._poke_event("poke_gave_up", values, attempt)
                 return
-            with self._poke_cv:
-                if self._pokes_closing and self._stop.is_set():
-                    return
-                newer = {n for n, (_, k) in batch.items() if self._latest_post.get(n) != k}
-                batch = {n: vk for n, vk in batch.items() if n not in newer}
-                if not batch:
-                    self.pokes_superseded += 1
-            if not batch:
-                self._poke_event("poke_superseded", values, attempt)
-                return
 
     def upokedb_argv(self, values: Mapping[str, float]) -> List[str]:
         """The ``uPokeDB`` command line that pokes ``values``."""
@@ -612,15 +771,19 @@ class ToolsTransport:
             return [self.upokedb, self.moos_file] + pokes
         return [self.upokedb] + pokes + [f"host={self.host}", f"port={self.port}"]
 
-    def _run_poke(self, values: Mapping[str, float]) -> Tuple[bool, str, str]:
+    def _launch_poke(self, values: Mapping[str, float]):
+        """``(process, None)`` or ``(None, error)``; the poke lock is held."""
         try:
             proc = subprocess.Popen(self.upokedb_argv(values), stdin=subprocess.DEVNULL,
                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                     env=self._env)
         except OSError as e:
-            return False, f"launch failed: {e}", ""
-        with self._poke_cv:
-            self._running_pokes.add(proc)
+            return None, e
+        self._running_pokes[proc] = dict(values)
+        return proc, None
+
+    def _wait_poke(self, proc: subprocess.Popen,
+                   values: Mapping[str, float]) -> Tuple[bool, str, str]:
         try:
             try:
                 out, _ = proc.communicate(timeout=self.poke_timeout)
@@ -630,7 +793,11 @@ class ToolsTransport:
                 return False, f"timeout after {self.poke_timeout:g} s", _text(out)
         finally:
             with self._poke_cv:
-                self._running_pokes.discard(proc)
+                self._running_pokes.pop(proc, None)
+                cancelled = proc in self._cancelled
+                self._cancelled.discard(proc)
+        if cancelled:
+            return False, "cancelled", _text(out)
         text = _text(out)
         if proc.returncode != 0:
             return False, f"exit status {proc.returncode}", text
@@ -666,7 +833,7 @@ class ToolsTransport:
             w.join(max(0.0, deadline - time.monotonic()))
         self._stop.set()
         with self._poke_cv:
-            stuck = list(self._running_pokes)
+            stuck = list(self._running_pokes)  # (its keys: the processes)
         for proc in stuck:  # their workers reap them
             try:
                 proc.kill()
@@ -695,7 +862,7 @@ class ToolsTransport:
                 "lines_read": self.lines_read, "rows_parsed": self.rows_parsed,
                 "garbage_lines": self.garbage_lines, "pokes_ok": self.pokes_ok,
                 "poke_failures": self.poke_failures, "pokes_given_up": self.pokes_given_up,
-                "pokes_superseded": self.pokes_superseded}
+                "pokes_superseded": self.pokes_superseded, "pokes_cancelled": self.pokes_cancelled}
 
 
 def _text(data: Optional[bytes]) -> str:
@@ -748,13 +915,13 @@ class PymoosTransport:
     """
 
     def __init__(self, *, host: str = "localhost", port: int = 9000,
-                 name: str = "gozone_riptide", subscribe: Sequence[str] = NAV_VARIABLES,
+                 name: str = "gozone_riptide", subscribe: Sequence[str] = SUBSCRIBED,
                  module=None, max_backlog: int = 1000):
         self._pymoos = module if module is not None else import_pymoos()
         self.subscribe: Tuple[str, ...] = tuple(subscribe)
         self.host, self.port, self.name = host, int(port), name
-        self._updates: Deque[Tuple[str, float, float]] = deque(maxlen=max_backlog)
-        self.events: Deque[dict] = deque(maxlen=_EVENTS_KEPT)
+        self._updates: Deque[tuple] = deque(maxlen=max_backlog)
+        self.events = EventLog()
         self.connections = 0
         self.mail_errors = 0
         self._closed = False
@@ -778,8 +945,16 @@ class PymoosTransport:
             now = time.monotonic()
             for msg in self._comms.fetch():
                 name = msg.key()
-                if name in self.subscribe and msg.is_double():
-                    self._updates.append((name, float(msg.double()), now))
+                if name not in self.subscribe:
+                    continue
+                if msg.is_double():
+                    value = float(msg.double())
+                elif name in MANUAL_VARIABLES and getattr(msg, "is_string", bool)():
+                    value = msg.string()
+                else:
+                    continue
+                moos_time = float(msg.time()) if hasattr(msg, "time") else None
+                self._updates.append((name, value, now, moos_time))
         except Exception as e:  # noqa: BLE001 - reported, never raised into pymoos
             self.mail_errors += 1
             self.events.append({"t": time.time(), "kind": "mail_error", "error": repr(e)})
@@ -844,8 +1019,16 @@ def select_transport(*, prefer: str = "auto", host: str = "localhost", port: int
 class RiptideBridge:
     """The Riptide as a :class:`~vehicles.protocol.Vehicle`, over a :class:`MoosTransport`.
 
-    The constructor starts the keepalive thread; :meth:`close` stops it and closes the
-    transport. Nothing is posted before the first :meth:`command`.
+    The constructor starts the keepalive thread; :meth:`close` stops it, posts the final stop
+    in full and closes the transport. Nothing is posted before the first :meth:`command`.
+
+    A reading counts once: :meth:`observe` hands a water depth only when a NAV_ALTITUDE newer
+    (by its MOOS time) than the last one handed has come, a heading only for a new
+    NAV_HEADING; else None. NAV data with no new message for ``sensor_timeout`` seconds is a
+    lost sensor: the bridge itself then posts DESIRED_SPEED 0 and DESIRED_DEPTH 0 (stop,
+    surface) until data comes back, whatever the command. ``MOOS_MANUAL_OVERIDE`` (or
+    ``MOOS_MANUAL_OVERRIDE``) true pauses the mission (``Observation.manual``) and the bridge
+    posts nothing while it lasts.
 
     Parameters
     ----------
@@ -855,39 +1038,63 @@ class RiptideBridge:
     keepalive_hz : float
         How often the current command is re-posted, Hz (>= 2; default 2).
     stale_after : float
-        Seconds without a new value before a NAV variable counts as stale (default 2).
+        Seconds without a new value before a NAV variable counts as stale (default 2): an
+        event, and its value is no longer used.
+    sensor_timeout : float
+        Seconds without a new value of a NAV variable before the bridge stops the Riptide on
+        its own (default 5; ``gozone run`` gives the mission's ``safety.sensor_timeout``).
     clock : callable, optional
         The clock of ``Observation.t``; default the transport's ``now()``, else ``time.time``.
     stop_on_close : bool
-        Post DESIRED_SPEED 0 on :meth:`close` (default True).
+        Post the final stop on :meth:`close` (default True): the last command's heading with
+        DESIRED_SPEED 0, and DESIRED_DEPTH 0 unless the mission ended ``done``.
+    on_event : callable, optional
+        Gets every event (a dict) as it happens, from whichever thread: ``gozone run`` queues
+        them for the journal.
+
+    Attributes
+    ----------
+    events : EventLog
+        The bridge's events and its transport's (``source``: ``"transport"``), numbered.
 
     Raises
     ------
     ValueError
-        ``keepalive_hz`` below 2 Hz, or a negative ``depth`` or ``stale_after``.
+        ``keepalive_hz`` below 2 Hz, or a negative ``depth``, ``stale_after`` or
+        ``sensor_timeout``.
     """
 
     def __init__(self, transport: MoosTransport, *, depth: float = 0.0,
                  keepalive_hz: float = 2.0, stale_after: float = 2.0,
-                 clock: Optional[Callable[[], float]] = None, stop_on_close: bool = True):
+                 sensor_timeout: float = 5.0,
+                 clock: Optional[Callable[[], float]] = None, stop_on_close: bool = True,
+                 on_event: Optional[Callable[[dict], None]] = None):
         if not (math.isfinite(keepalive_hz) and keepalive_hz >= MIN_KEEPALIVE_HZ):
             raise ValueError(f"keepalive_hz must be >= {MIN_KEEPALIVE_HZ:g} Hz (the Riptide "
                              f"resets its motors after {MOTOR_RESET_S:g} s without a command),"
                              f" not {keepalive_hz!r}")
         if not (math.isfinite(depth) and depth >= 0):
             raise ValueError(f"depth must be >= 0 m, not {depth!r}")
-        if not (math.isfinite(stale_after) and stale_after > 0):
-            raise ValueError(f"stale_after must be > 0 s, not {stale_after!r}")
+        for name, v in (("stale_after", stale_after), ("sensor_timeout", sensor_timeout)):
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0 s, not {v!r}")
         self.transport = transport
         self.depth = float(depth)
         self.keepalive_hz = float(keepalive_hz)
         self.stale_after = float(stale_after)
+        self.sensor_timeout = float(sensor_timeout)
         self.stop_on_close = bool(stop_on_close)
         self._clock = clock or getattr(transport, "now", None) or time.time
         self._lock = threading.RLock()
         self._cv = threading.Condition(self._lock)
-        self._latest: Dict[str, Tuple[float, float]] = {}  # name -> (value, monotonic t)
+        # name -> (value, monotonic arrival, MOOS time or None, serial)
+        self._latest: Dict[str, Tuple[float, float, Optional[float], int]] = {}
+        self._serial = 0
+        self._used: Dict[str, int] = {}                   # name -> serial last handed out
+        self._backwards: set = set()                      # names whose MOOS time went back
         self._stale: Dict[str, float] = {}                 # name -> monotonic t it went stale
+        self._lost: frozenset = frozenset()                # NAV variables lost now
+        self._manual = False
         self._started = time.monotonic()
         self._desired: Optional[Dict[str, float]] = None
         self._changed = False
@@ -897,7 +1104,14 @@ class RiptideBridge:
         self.posts = 0
         self.post_errors = 0
         self.stale_events = 0
-        self.events: Deque[dict] = deque(maxlen=_EVENTS_KEPT)
+        self.events = EventLog(listener=on_event)
+        # the transport's events, as they happen (those from before: at once)
+        for attr in ("events", "poke_events"):
+            log = getattr(transport, attr, None)
+            if isinstance(log, EventLog):
+                for e in log.since(0)[0]:
+                    self._take_event(e)
+                log.listener = self._take_event
         self._thread = threading.Thread(target=self._keepalive, name="riptide-keepalive",
                                         daemon=True)
         self._thread.start()
@@ -920,18 +1134,21 @@ class RiptideBridge:
 
     # --- the vehicle protocol -----------------------------------------------------------
     def observe(self) -> Observation:
-        """The latest navigation data; depth and heading are None when stale or missing."""
+        """What is new since the last call: the water depth when a new NAV_ALTITUDE came (and
+        NAV_DEPTH is fresh), the heading when a new NAV_HEADING came, else None; the manual
+        override."""
         with self._lock:
             self._refresh(time.monotonic())
-            depth = self._fresh(NAV_DEPTH)
-            altitude = self._fresh(NAV_ALTITUDE)
-            heading = self._fresh(NAV_HEADING)
+            altitude = self._take(NAV_ALTITUDE)
+            depth = self._fresh(NAV_DEPTH) if altitude is not None else None
+            heading = self._take(NAV_HEADING)
+            manual = self._manual
         water = None
         if depth is not None and altitude is not None and altitude >= 0:
             water = depth_or_none(depth + altitude)
         if heading is not None:
             heading %= 360.0
-        return Observation(t=self._clock(), depth=water, heading=heading)
+        return Observation(t=self._clock(), depth=water, heading=heading, manual=manual)
 
     def command(self, command: Command) -> None:
         """Post ``command`` now, and keep re-posting it until the next one."""
@@ -993,6 +1210,20 @@ class RiptideBridge:
             self._refresh(time.monotonic())
             return frozenset(self._stale)
 
+    @property
+    def lost(self) -> frozenset:
+        """The NAV variables silent for ``sensor_timeout``: the Riptide is held stopped."""
+        with self._lock:
+            self._refresh(time.monotonic())
+            return self._lost
+
+    @property
+    def manual(self) -> bool:
+        """The manual override is on."""
+        with self._lock:
+            self._refresh(time.monotonic())
+            return self._manual
+
     def status(self) -> dict:
         """Counters and state, for logs and displays."""
         with self._lock:
@@ -1001,6 +1232,7 @@ class RiptideBridge:
             ages = {v: round(now - t, 3) for v, (_, t) in self._latest.items()}
             out = {"posts": self.posts, "post_errors": self.post_errors,
                    "stale": sorted(self._stale), "stale_events": self.stale_events,
+                   "lost": sorted(self._lost), "manual": self._manual,
                    "desired": dict(self._desired or {}), "ages": ages}
         status = getattr(self.transport, "status", None)
         if callable(status):
@@ -1008,27 +1240,98 @@ class RiptideBridge:
         return out
 
     def _fresh(self, name: str) -> Optional[float]:
+        """The latest value of ``name`` unless it is stale (new or not)."""
         if name in self._stale or name not in self._latest:
             return None
         return self._latest[name][0]
 
+    def _take(self, name: str) -> Optional[float]:
+        """The latest value of ``name`` if it is new since the last take, else None."""
+        value = self._fresh(name)
+        if value is None:
+            return None
+        serial = self._latest[name][3]
+        if self._used.get(name) == serial:
+            return None
+        self._used[name] = serial
+        return value
+
+    def _event(self, kind: str, **info: Any) -> None:
+        self.events.append({"t": self._clock(), "kind": kind, **info})
+
     def _refresh(self, now: float) -> None:
-        """Take in the transport's updates, then mark what went stale or came back."""
-        for name, value, t in self.transport.poll():
-            self._latest[name] = (value, t)
+        """Take in the transport's updates and events, then mark what went stale, what is
+        lost and what came back; the lock is held."""
+        for update in self.transport.poll():
+            name, value, arrived = update[0], update[1], update[2]
+            moos_time = update[3] if len(update) > 3 else None
+            if name in MANUAL_VARIABLES:
+                self._set_manual(_truthy(value))
+                continue
+            last = self._latest.get(name)
+            if moos_time is not None and last is not None and last[2] is not None:
+                if moos_time < last[2]:  # an older message (a restarted MOOSDB?): not new
+                    if name not in self._backwards:
+                        self._backwards.add(name)
+                        self._event("moos_time_backwards", variable=name, time=moos_time,
+                                    last=last[2])
+                    continue
+                if moos_time == last[2] and value == last[0]:
+                    continue  # the same message again
+            self._backwards.discard(name)
+            self._serial += 1
+            self._latest[name] = (value, arrived, moos_time, self._serial)
+        ages = {}
         for name in NAV_VARIABLES:
             last = self._latest.get(name)
-            age = now - (last[1] if last else self._started)
+            age = ages[name] = now - (last[1] if last else self._started)
             if age > self.stale_after:
                 if name not in self._stale:
                     self._stale[name] = now
                     self.stale_events += 1
-                    self.events.append({"t": self._clock(), "kind": "stale", "variable": name,
-                                        "age": round(age, 3), "received": last is not None})
+                    self._event("stale", variable=name, age=round(age, 3),
+                                received=last is not None)
             elif name in self._stale:
                 since = self._stale.pop(name)
-                self.events.append({"t": self._clock(), "kind": "fresh", "variable": name,
-                                    "stale_for": round(now - since, 3)})
+                self._event("fresh", variable=name, stale_for=round(now - since, 3))
+        lost = frozenset(n for n, a in ages.items() if a > self.sensor_timeout)
+        if lost != self._lost:
+            if lost and not self._lost:
+                self._event("sensor_lost", variables=sorted(lost),
+                            age=round(max(ages[n] for n in lost), 3),
+                            action="DESIRED_SPEED=0 DESIRED_DEPTH=0")
+            elif not lost:
+                self._event("sensor_back", variables=sorted(self._lost))
+            self._lost = lost
+            self._changed = True  # post the stop (or the command again) now
+            self._cv.notify_all()
+
+    def _take_event(self, event: dict) -> None:
+        """A transport's event, into the bridge's log."""
+        self.events.append({k: v for k, v in event.items() if k != "seq"}
+                           | {"source": "transport"})
+
+    def _set_manual(self, manual: bool) -> None:
+        if manual == self._manual:
+            return
+        self._manual = manual
+        cancel = getattr(self.transport, "cancel", None)
+        if manual and callable(cancel):
+            cancel()  # a poke still on its way would override the operator once
+        self._event("manual" if manual else "automatic",
+                    variable=MOOS_MANUAL_OVERIDE,
+                    message="the operator has the Riptide: the mission pauses, nothing posted"
+                    if manual else "manual override off: the mission goes on")
+        self._changed = True
+        self._cv.notify_all()
+
+    def _effective(self) -> Dict[str, float]:
+        """What to post now: the command, or the stop while a sensor is lost."""
+        values = dict(self._desired or {})
+        if self._lost:
+            values[DESIRED_SPEED] = 0.0
+            values[DESIRED_DEPTH] = 0.0
+        return values
 
     # --- the keepalive ------------------------------------------------------------------
     def _keepalive(self) -> None:
@@ -1041,16 +1344,19 @@ class RiptideBridge:
                         return
                     now = time.monotonic()
                     self._refresh(now)
+                    if self._desired is None or self._manual:
+                        self._changed = False  # nothing to post, or the operator's turn
+                        self._cv.wait(0.1)
+                        continue
                     if self._changed:
                         due = now + period
                         break
-                    if self._desired is not None and now >= due:
+                    if now >= due:
                         # a steady cadence; start over after a stall rather than catch up
                         due = due + period if now - due < period else now + period
                         break
-                    wait = (due - now) if self._desired is not None else 0.25
-                    self._cv.wait(min(wait, 0.25))
-                values, self._changed = dict(self._desired), False
+                    self._cv.wait(min(due - now, 0.1))
+                values, self._changed = self._effective(), False
             self._post(values)
 
     def _post(self, values: Mapping[str, float]) -> None:
@@ -1069,20 +1375,37 @@ class RiptideBridge:
 
     # --- life cycle ---------------------------------------------------------------------
     def close(self) -> None:
-        """Stop the keepalive (posting DESIRED_SPEED 0 first if ``stop_on_close``), then
-        close the transport. Idempotent."""
+        """Stop the keepalive, post the final stop in full (if ``stop_on_close``, a command
+        was given and the operator is not driving), let it land, then close the transport.
+        Idempotent. The final stop is the last command's heading, DESIRED_SPEED 0, and
+        DESIRED_DEPTH as that command had it for ``done`` and ``abort``, 0 (surface) for a
+        run that ended otherwise (interrupted)."""
         with self._cv:
             if self._closing:
                 return
             self._closing = True
-            stop = self.stop_on_close and self._desired is not None
+            final = None
+            if self.stop_on_close and self._desired is not None and not self._manual:
+                final = dict(self._desired)
+                final[DESIRED_SPEED] = 0.0
+                last = self.last_command
+                if self._lost or not (last is not None and (last.done or last.abort)):
+                    final[DESIRED_DEPTH] = 0.0
             self._cv.notify_all()
         self._thread.join(5.0)
-        if stop:
+        if final is not None:
             drain = getattr(self.transport, "drain", None)
             if callable(drain):  # concurrent pokes: let those in flight land first
                 drain()
-            self._post({DESIRED_SPEED: 0.0})
+            ok_before = getattr(self.transport, "pokes_ok", None)
+            errors_before = self.post_errors
+            self._post(final)
+            landed = self.post_errors == errors_before
+            if callable(drain):
+                drain()
+                if ok_before is not None:
+                    landed = landed and self.transport.pokes_ok > ok_before
+            self._event("final_stop", values=dict(final), landed=landed)
         self.transport.close()
 
     def __enter__(self) -> "RiptideBridge":
