@@ -4,9 +4,11 @@ Three explorers on the same nets, in one run, each building the full reachabilit
 counts (states, firings, deadlocks):
 
 - **ours**: :func:`petri.explore.explore` (numpy batches, linear hashes, exact check).
-- **plain BFS**: :func:`plain_bfs` below, the straightforward explorer: tuple markings, a set of
-  seen markings, a deque, every transition tested at every marking (arcs precompiled to index
-  lists, so it is a fair baseline rather than a strawman).
+- **plain BFS**: :func:`plain_bfs` below, the tightest straightforward explorer in Python:
+  tuple markings in a set, a deque, arcs precompiled to index lists, every transition tested
+  at every marking by a ``for`` loop that stops at the first short input place (no generator),
+  successors built from a list copy, bound methods hoisted out of the loop. It is the fair
+  baseline: what a careful Python programmer writes without numpy.
 - **SNAKES**: ``snakes.nets.StateGraph`` on :meth:`PtNet.to_snakes`. It is far slower, so it
   runs under a time budget: when the budget ends first, its rate is measured on the prefix it
   explored (states whose successors it computed, per second) and the row says ``prefix``. Its
@@ -82,22 +84,27 @@ def plain_bfs(net: PtNet) -> tuple[int, int, int]:
     initial = tuple(net.initial_marking().values())
     seen = {initial}
     queue = deque([initial])
+    pop, push, remember = queue.popleft, queue.append, seen.add
     edges = deadlocks = 0
     while queue:
-        marking = queue.popleft()
+        marking = pop()
         fired = 0
         for inputs, delta in transitions:
-            if all(marking[i] >= w for i, w in inputs):
+            for i, w in inputs:
+                if marking[i] < w:
+                    break
+            else:
                 fired += 1
                 successor = list(marking)
                 for i, d in delta:
                     successor[i] += d
                 successor = tuple(successor)
                 if successor not in seen:
-                    seen.add(successor)
-                    queue.append(successor)
+                    remember(successor)
+                    push(successor)
         edges += fired
-        deadlocks += fired == 0
+        if not fired:
+            deadlocks += 1
     return len(seen), edges, deadlocks
 
 

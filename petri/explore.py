@@ -54,6 +54,7 @@ from typing import Mapping, Optional
 
 import numpy as np
 
+from . import _bfs_jit
 from .ptnet import PtNet
 
 __all__ = ["explore", "Reachability", "ReachabilityGraph", "DEFAULT_MAX_STATES",
@@ -373,6 +374,8 @@ def explore(net: PtNet, max_states: Optional[int] = DEFAULT_MAX_STATES, *,
                                  f"not {tokens!r}")
         marking = {p: initial.get(p, 0) for p in marking}
     compiled = _CompiledNet(net)
+    if not graph and _bfs_jit.available():
+        return _explore_compiled(compiled, list(marking.values()), max_states, max_memory)
     for seed in range(1, 5):
         try:
             return _Exploration(compiled, list(marking.values()), max_states, graph, seed,
@@ -383,6 +386,80 @@ def explore(net: PtNet, max_states: Optional[int] = DEFAULT_MAX_STATES, *,
 
 
 # -- implementation -----------------------------------------------------------------------
+
+
+def _explore_compiled(net: "_CompiledNet", initial: list, max_states: Optional[int],
+                      max_memory: Optional[int]) -> Reachability:
+    """The whole exploration in the compiled loop (:mod:`petri._bfs_jit`): no graph kept.
+
+    The markings start in the narrowest unsigned type that holds the initial marking and
+    the arc weights; a firing that would overflow it restarts the run one type wider.
+    """
+    n_p = net.n_places
+    in_ptr = np.zeros(net.n_transitions + 1, dtype=np.int64)
+    in_place, in_weight, d_ptr, d_place, d_value = [], [], [0], [], []
+    for k in range(net.n_transitions):
+        for i, w in net.py_inputs[k]:
+            in_place.append(i), in_weight.append(w)
+        in_ptr[k + 1] = len(in_place)
+        for i, v in net.py_delta[k]:
+            d_place.append(i), d_value.append(v)
+        d_ptr.append(len(d_place))
+    coefs = _hash_coefficients(n_p, 1)
+    hash_delta = np.array([sum(v * coefs[i] for i, v in d) & _MASK64 for d in net.py_delta],
+                          dtype=np.uint64)
+    h0 = sum(m * c for m, c in zip(initial, coefs)) & _MASK64
+    arrays = (np.asarray(in_ptr, np.int64), np.asarray(in_place, np.int64),
+              np.asarray(in_weight, np.int64), np.asarray(d_ptr, np.int64),
+              np.asarray(d_place, np.int64), np.asarray(d_value, np.int64), hash_delta)
+    top0 = max(max(initial, default=0), net.max_weight)
+    for dtype in _UNSIGNED:
+        info = np.iinfo(dtype)
+        if top0 > info.max:
+            continue
+        limit = max_states
+        if max_memory is not None:
+            cap = max(1, max_memory // state_bytes(n_p, info.bits // 8))
+            limit = cap if limit is None else min(limit, cap)
+        top = min(info.max, (1 << 62))
+        out = _bfs_jit.bfs(np.array(initial, dtype=dtype), h0, *arrays,
+                           -1 if limit is None else limit, top)
+        if out[0] == _bfs_jit.OVERFLOW:
+            if dtype == _UNSIGNED[-1]:
+                raise OverflowError("a token count would pass 2**62")
+            continue
+        break
+    (_, count, _expanded, edges, deadlocks, first_deadlock, complete, markings, parents,
+     via) = out[:10]
+    ever = out[10]
+    rows = markings[:count]
+    parents, via = parents[:count].copy(), via[:count].copy()
+    if n_p:
+        bounds_arr = rows.max(axis=0).astype(np.int64)
+        marked = rows > 0
+        first = np.where(marked.any(axis=0), np.argmax(marked, axis=0), -1)
+        max_tokens = int(rows.sum(axis=1, dtype=np.uint64).max())
+    else:
+        bounds_arr, first, max_tokens = np.zeros(0, np.int64), np.zeros(0, np.int64), 0
+    trace = marking = None
+    if first_deadlock >= 0:
+        trace = _trace(parents, via, net.transition_ids, int(first_deadlock))
+        row = rows[first_deadlock]
+        marking = {p: int(row[i]) for i, p in enumerate(net.place_ids) if row[i]}
+    bounds = {p: int(b) for p, b in zip(net.place_ids, bounds_arr)}
+    bound = max(bounds.values(), default=0)
+    stopped_by = None
+    if not complete:
+        stopped_by = "states" if max_states is not None and limit >= max_states else "memory"
+    return Reachability(
+        states=int(count), edges=int(edges), deadlocks=int(deadlocks), deadlock_trace=trace,
+        deadlock_marking=marking, safe=bound <= 1, bound=bound, max_marking_tokens=max_tokens,
+        place_bounds=bounds,
+        dead_transitions=[t for t, e in zip(net.transition_ids, ever) if not e],
+        complete=bool(complete), max_states=max_states, stopped_by=stopped_by,
+        max_memory=max_memory, graph=None, _parents=parents, _via=via,
+        _first_marked={p: int(s) for p, s in zip(net.place_ids, first) if s >= 0},
+        _transition_ids=net.transition_ids)
 
 
 class _HashCollision(Exception):

@@ -21,6 +21,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import petri.explore as explore_module
+from petri import _bfs_jit
 from petri.explore import explore
 from petri.generators import philosophers
 from petri.pnml import PnmlError, parse_pnml, pnml_string, read_pnml, write_pnml
@@ -419,13 +420,50 @@ def test_hash_collisions_are_caught_and_the_run_restarted(monkeypatch, small):
     net = philosophers(4)
     monkeypatch.setattr(explore_module, "SMALL_BATCH_WORK", small)
     expected = _fingerprint(explore(net, graph=True))
+    reference = _summary(explore_module._Exploration(
+        explore_module._CompiledNet(net), list(net.initial_marking().values()), None, False,
+        1).run())
     real = explore_module._hash_coefficients
     monkeypatch.setattr(explore_module, "_hash_coefficients",
                         lambda n, seed: [1] * n if seed == 1 else real(n, seed))
     assert _fingerprint(explore(net, graph=True)) == expected
     monkeypatch.setattr(explore_module, "_hash_coefficients", lambda n, seed: [1] * n)
     with pytest.raises(RuntimeError, match="collisions"):
-        explore(net)
+        explore(net, graph=True)
+    # The compiled loop compares every hash hit with the stored marking: colliding hashes
+    # only make its probes longer, never its answer wrong.
+    if _bfs_jit.available():
+        assert _summary(explore(net)) == reference
+
+
+def _summary(r):
+    """Everything a Reachability says, traces to every place included."""
+    return (r.states, r.edges, r.deadlocks, r.deadlock_trace, r.deadlock_marking, r.safe,
+            r.bound, r.max_marking_tokens, r.place_bounds, r.dead_transitions, r.complete,
+            {p: r.trace_to(p) for p in r.place_bounds})
+
+
+@pytest.mark.skipif(not _bfs_jit.available(), reason="numba is not installed")
+@pytest.mark.parametrize("max_states", [None, 1, 7, 300])
+@pytest.mark.parametrize("name", ["weights", "mutex with deadlock", "self-loops",
+                                  "no transition", "counter", "philosophers", "big tokens"])
+def test_compiled_loop_agrees_with_the_numpy_explorer(name, max_states):
+    nets = dict(HAND_MADE)
+    nets["counter"] = build("counter", {"p": 1, "q": 0, "r": 2},
+                            {"t": ({"p": 1}, {"p": 1, "q": 100}), "u": ({"q": 7, "r": 1},
+                                                                        {"r": 2})})
+    nets["philosophers"] = philosophers(6)
+    # Token counts that outgrow one byte, then two: the compiled loop restarts wider.
+    nets["big tokens"] = build("big", {"p": 1, "q": 0},
+                               {"t": ({"p": 1}, {"p": 1, "q": 251}), "u": ({"q": 9000}, {})})
+    net = nets[name]
+    if max_states is None and name in ("counter", "big tokens"):
+        max_states = 5000  # unbounded nets
+    compiled = explore(net, max_states=max_states)
+    reference = explore_module._Exploration(
+        explore_module._CompiledNet(net), list(net.initial_marking().values()), max_states,
+        False, 1).run()
+    assert _summary(compiled) == _summary(reference)
 
 
 def test_generated_philosophers_have_three_to_the_n_states():

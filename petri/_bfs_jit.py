@@ -1,0 +1,159 @@
+"""The breadth-first reachability loop compiled with numba (used by :mod:`petri.explore`).
+
+One state at a time, as the plain Python loop would do it, but compiled: markings are rows of
+one array, the seen set is an open-addressing table of state numbers keyed by the marking's
+64-bit linear hash, and every hit is checked against the stored row, so the table is exact
+(a hash collision only costs a longer probe). States are numbered in queue order and, for
+each state, in net transition order: the same numbering as :func:`petri.explore.explore`'s
+other paths.
+
+The kernel is compiled on first use and cached on disk (``cache=True``), so only a machine's
+first run pays the compilation (a few seconds).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+try:  # pragma: no cover - depends on what is installed
+    import numba
+except ImportError:  # pragma: no cover
+    numba = None
+
+__all__ = ["available", "bfs"]
+
+OK, OVERFLOW = 0, 1
+
+
+def available() -> bool:
+    """Whether the compiled loop can be used (numba imports)."""
+    return numba is not None
+
+
+def _bfs(initial, h0, in_ptr, in_place, in_weight, d_ptr, d_place, d_value, hash_delta,
+         limit, top):  # pragma: no cover - compiled; tested through explore()
+    n_p = initial.shape[0]
+    n_t = in_ptr.shape[0] - 1
+    cap = 1024
+    markings = np.empty((cap, n_p), initial.dtype)
+    hashes = np.empty(cap, np.uint64)
+    parents = np.full(cap, -1, np.int64)
+    via = np.full(cap, -1, np.int32)
+    markings[0, :] = initial
+    hashes[0] = h0
+    bits = 11
+    size = 1 << bits
+    mask = size - 1
+    table = np.zeros(size, np.int64)  # state + 1; 0 = free
+    keys = np.zeros(size, np.uint64)
+    golden = np.uint64(0x9E3779B97F4A7C15)
+    shift = np.uint64(64 - bits)
+    slot = np.int64((h0 * golden) >> shift)
+    table[slot] = 1
+    keys[slot] = h0
+    count = 1
+    expanded = 0
+    edges = 0
+    deadlocks = 0
+    first_deadlock = -1
+    complete = True
+    status = OK
+    ever = np.zeros(n_t, np.bool_)
+    succ = np.empty(n_p, initial.dtype)
+    while expanded < count:
+        s = expanded
+        expanded += 1
+        fired = 0
+        for t in range(n_t):
+            enabled = True
+            for k in range(in_ptr[t], in_ptr[t + 1]):
+                if markings[s, in_place[k]] < in_weight[k]:
+                    enabled = False
+                    break
+            if not enabled:
+                continue
+            fired += 1
+            ever[t] = True
+            for i in range(n_p):
+                succ[i] = markings[s, i]
+            for k in range(d_ptr[t], d_ptr[t + 1]):
+                v = np.int64(succ[d_place[k]]) + d_value[k]
+                if v > top:
+                    status = OVERFLOW
+                    return (status, count, expanded, edges, deadlocks, first_deadlock,
+                            complete, markings, parents, via, ever)
+                succ[d_place[k]] = v
+            h = hashes[s] + hash_delta[t]
+            slot = np.int64((h * golden) >> shift)
+            found = -1
+            while table[slot] != 0:
+                if keys[slot] == h:
+                    other = table[slot] - 1
+                    same = True
+                    for i in range(n_p):
+                        if markings[other, i] != succ[i]:
+                            same = False
+                            break
+                    if same:
+                        found = other
+                        break
+                slot = (slot + 1) & mask
+            if found >= 0:
+                edges += 1
+                continue
+            if limit >= 0 and count >= limit:
+                complete = False  # left out: neither stored nor counted
+                continue
+            if count == cap:
+                cap *= 2
+                grown = np.empty((cap, n_p), initial.dtype)
+                grown[:count] = markings[:count]
+                markings = grown
+                gh = np.empty(cap, np.uint64)
+                gh[:count] = hashes[:count]
+                hashes = gh
+                gp = np.full(cap, -1, np.int64)
+                gp[:count] = parents[:count]
+                parents = gp
+                gv = np.full(cap, -1, np.int32)
+                gv[:count] = via[:count]
+                via = gv
+            markings[count, :] = succ
+            hashes[count] = h
+            parents[count] = s
+            via[count] = t
+            table[slot] = count + 1
+            keys[slot] = h
+            count += 1
+            edges += 1
+            if 2 * count > size:  # keep the load under 1/2: rebuild at twice the size
+                bits += 1
+                size = 1 << bits
+                mask = size - 1
+                shift = np.uint64(64 - bits)
+                table = np.zeros(size, np.int64)
+                keys = np.zeros(size, np.uint64)
+                for j in range(count):
+                    hj = hashes[j]
+                    sl = np.int64((hj * golden) >> shift)
+                    while table[sl] != 0:
+                        sl = (sl + 1) & mask
+                    table[sl] = j + 1
+                    keys[sl] = hj
+        if fired == 0:
+            deadlocks += 1
+            if first_deadlock < 0:
+                first_deadlock = s
+    return (status, count, expanded, edges, deadlocks, first_deadlock, complete, markings,
+            parents, via, ever)
+
+
+_compiled = numba.njit(cache=True, nogil=True)(_bfs) if numba is not None else None
+
+
+def bfs(initial: np.ndarray, h0: int, in_ptr, in_place, in_weight, d_ptr, d_place, d_value,
+        hash_delta, limit, top):
+    """Run the compiled loop; see the module docstring. ``limit`` < 0 for none; ``top`` the
+    largest token count the markings' dtype holds (beyond it: status OVERFLOW)."""
+    return _compiled(initial, np.uint64(h0), in_ptr, in_place, in_weight, d_ptr, d_place,
+                     d_value, hash_delta, np.int64(limit), np.int64(top))
