@@ -34,7 +34,7 @@ def plot_campaign(path, mission, setup, rows: Sequence[dict], summary: dict) -> 
     filled = setup.bathymetry.draw(ax, highlight=_isobaths(setup.net))
     fig.colorbar(filled, ax=ax, shrink=0.6, label="depth (m)")
     failed = [r for r in rows if r["status"] != "done"]
-    colours = {"aborted": "tab:red", "grounded": "black", "timeout": "tab:purple"}
+    colours = {"aborted": "darkorange", "grounded": "black", "timeout": "tab:purple"}  # red: isobaths
     for r in failed[:MAX_TRACKS]:
         _, report = fly(setup, {k: r[k] for k in r if k not in _OUTCOME},
                         keep_trajectory=True)

@@ -68,13 +68,6 @@ def project_version() -> str:
         return "unknown"
 
 
-def _probe() -> dict:
-    """Run on a worker: proves that it imports the project (the runtime and the vehicles),
-    and says which version."""
-    import gozone_runtime.simulate  # noqa: F401  (the import is the check)
-    return {"version": project_version(), "python": "%d.%d" % sys.version_info[:2]}
-
-
 def _run_batch(fn: Callable, batch: Sequence) -> list:
     """Run on a worker: ``fn`` over one batch."""
     return [fn(item) for item in batch]
@@ -183,12 +176,24 @@ class Executor:
         return results
 
 
-#: The project's top-level packages, each of which a worker must import.
-_PACKAGES = ("gozone_runtime", "vehicles", "petri", "reasoning")
+#: What a worker must import (finding a submodule imports its package: the runtime imports
+#: the supervisor, the nets, the reasoning and the vehicles).
+_MODULES = ("gozone_runtime.simulate", "gozone_runtime.campaign")
+_INSTALL = "install it on every worker node (pip install of this repository, same version)"
 
 
 def _check_workers(client, timeout: float) -> int:
-    """Probe every worker; the number that answered. Raises ExecutorError."""
+    """Probe every worker; the number that answered. Raises ExecutorError.
+
+    The probes are functions every Python has (``importlib.util.find_spec`` of the project's
+    modules, ``importlib.metadata.version``): a task naming this project's own code would kill
+    a worker that lacks it while unpickling (the worker's connection dies and the probe only
+    times out); finding a submodule imports its packages, so an import error shows as the
+    probe's answer.
+    """
+    from importlib.metadata import version
+    from importlib.util import find_spec
+
     try:
         client.wait_for_workers(1, timeout=timeout)
     except Exception:
@@ -197,41 +202,44 @@ def _check_workers(client, timeout: float) -> int:
                             f"{client.scheduler.address}`") from None
     names = list(client.scheduler_info(n_workers=-1)["workers"])
     mine = project_version()
-    # First ask each worker where it would import the project from, with a function every
-    # Python has: a task naming this project's own code would kill a worker that lacks it
-    # while unpickling (the worker dies, the probe would only time out).
-    from importlib.util import find_spec
 
-    def answers(fn, *args):
+    def ask(fn, *args):
+        """{worker: answer or the exception it raised}."""
         futures = {w: client.submit(fn, *args, workers=[w], allow_other_workers=False,
                                     pure=False) for w in names}
+        out = {}
         try:
             for w, f in futures.items():
                 try:
-                    yield w, f.result(timeout=timeout)
+                    out[w] = f.result(timeout=timeout)
                 except TimeoutError:
                     raise ExecutorError(f"dask worker {w} did not answer the probe within "
                                         f"{timeout:g} s") from None
-                except ExecutorError:
-                    raise
-                except Exception as exc:
-                    raise ExecutorError(f"dask worker {w} failed the probe: "
-                                        f"{type(exc).__name__}: {exc}") from None
+                except Exception as exc:  # raised on the worker: the answer
+                    out[w] = exc
         finally:
             for f in futures.values():
                 f.release()
+        return out
 
-    for package in _PACKAGES:
-        for w, spec in answers(find_spec, package):
-            if spec is None:
-                raise ExecutorError(
-                    f"dask worker {w} cannot import the gozone project (no module "
-                    f"{package!r}): install it on every worker node (pip install of this "
-                    f"repository, version {mine})")
-    for w, answer in answers(_probe):
-        if answer["version"] != mine:
-            raise ExecutorError(f"dask worker {w} runs gozone {answer['version']}, this is "
-                                f"gozone {mine}: install the same version on every worker")
+    for module in _MODULES:
+        for w, spec in ask(find_spec, module).items():
+            if spec is None or isinstance(spec, ImportError):
+                why = f"no module {module!r}" if spec is None else \
+                    f"{type(spec).__name__}: {spec}"
+                raise ExecutorError(f"dask worker {w} cannot import the gozone project "
+                                    f"({why}): {_INSTALL} (version {mine})")
+            if isinstance(spec, Exception):
+                raise ExecutorError(f"dask worker {w} failed to import the gozone project: "
+                                    f"{type(spec).__name__}: {spec}")
+    if mine != "unknown":
+        for w, theirs in ask(version, "gozone").items():
+            if isinstance(theirs, Exception):
+                raise ExecutorError(f"dask worker {w} imports gozone but has no installed "
+                                    f"distribution of it: {_INSTALL} (version {mine})")
+            if theirs != mine:
+                raise ExecutorError(f"dask worker {w} runs gozone {theirs}, this is gozone "
+                                    f"{mine}: install the same version on every worker")
     return len(names)
 
 

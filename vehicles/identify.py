@@ -200,16 +200,18 @@ def read_bag_log(path, topics: Optional[dict] = None) -> Record:
     while an operator holds the vehicle are left out). Raises IdentificationError."""
     from pathlib import Path
 
-    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag1 import Reader
+    from rosbags.typesys import Stores, get_typestore
 
+    store = get_typestore(Stores.ROS1_NOETIC)
     names = dict(BAG_TOPICS, **(topics or {}))
     u = {"thrust": [], "turn": []}
     hdg, fixes, manual_flags = [], [], []
     try:
-        with AnyReader([Path(path)]) as reader:
+        with Reader(Path(path)) as reader:
             wanted = [c for c in reader.connections if c.topic in names.values()]
             for conn, stamp, raw in reader.messages(connections=wanted):
-                msg = reader.deserialize(raw, conn.msgtype)
+                msg = store.deserialize_ros1(raw, conn.msgtype)
                 t = stamp * 1e-9
                 if conn.topic == names["thrust"]:
                     u["thrust"].append((t, float(msg.data)))
