@@ -46,6 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("check", help="validate a mission file")
     c.add_argument("mission", metavar="MISSION")
+    c.add_argument("--strict", action="store_true",
+                   help="warnings (unreachable zones and cycles, dead ends, a start never "
+                        "reached again) make the exit code 1")
     c.add_argument("--json", action="store_true", help="print one JSON document")
     c.set_defaults(run=cmd_check)
 
@@ -235,22 +238,28 @@ def _positive_int(text: str) -> int:
 # --- commands -------------------------------------------------------------------------------
 def cmd_check(args, out) -> int:
     from reasoning import load_mission
+    from reasoning.analysis import analyse
     from reasoning.engine import PrologMission
 
     mission = load_mission(args.mission)
     with PrologMission(mission):  # the compiled facts must consult cleanly too
         pass
+    graph = analyse(mission)
+    warnings = list(mission.warnings) + graph.warnings(mission)
     n_legs = sum(len(c.legs) for c in mission.cycles.values())
     if args.json:
         out.json({"status": "ok", "mission": mission.name, "zones": len(mission.zones),
                   "cycles": len(mission.cycles), "legs": n_legs,
                   "transitions": len(mission.transitions), "start": mission.start,
-                  "warnings": list(mission.warnings)})
+                  "start_reachable_again": graph.start_returns,
+                  "unreachable_zones": graph.unreachable_zones,
+                  "unreachable_cycles": graph.unreachable_cycles,
+                  "dead_ends": graph.dead_ends, "warnings": warnings})
     else:
         out.text(f"{args.mission}: ok: {mission.summary()}")
-        for w in mission.warnings:
+        for w in warnings:
             out.text(f"{args.mission}: warning: {w}")
-    return EXIT_OK
+    return EXIT_NEGATIVE if (warnings and args.strict) else EXIT_OK
 
 
 def cmd_compile(args, out) -> int:

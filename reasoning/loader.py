@@ -467,6 +467,6 @@ class _MissionReader:
 
 
 def _fmt(x: float) -> str:
-    return f"{x:g}"
+    return f"{x:.15g}"  # enough digits that "at most 1e9, got 1000000001" reads right
 
 

@@ -158,7 +158,8 @@ class Reasoner:
         def solvable(avoid) -> bool:
             try:
                 start, av, blocks, _ = self._resolve(replace(query, avoid=tuple(avoid)), limit)
-                self._choose(start, av, blocks)
+                with np.errstate(all="ignore"):
+                    _Chooser(self.kb, start, av, blocks, self.exact_limit).solve()
                 return True
             except (NoRoute, QueryError, LimitExceeded):
                 return False
