@@ -38,7 +38,8 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Callable, Optional
 
-__all__ = ["TimeNet", "TimeTransition", "ClassGraph", "explore_classes", "earliest_latest"]
+__all__ = ["TimeNet", "TimeTransition", "ClassGraph", "explore_classes", "earliest_latest",
+           "goal_dates"]
 
 INF = math.inf
 
@@ -328,3 +329,64 @@ def earliest_latest(net: TimeNet, goal: Callable[[tuple], bool], coreach: set, c
     if lo == INF:
         return None
     return lo, hi
+
+
+def goal_dates(net: TimeNet, goal: Callable[[tuple], bool], graph: Optional[ClassGraph] = None,
+               *, max_states: Optional[int] = None, **kw) -> Optional[tuple]:
+    """Earliest and latest date (``Fraction``, latest ``inf`` when unbounded) at which a run
+    first marks a goal marking; None when no run does or a limit was hit.
+
+    ``graph`` is the untimed class graph (explored with the same ``kw``) when at hand. The
+    latest date is unbounded when time can pass for ever, or a cycle of classes lies, on a
+    path to the goal.
+
+    >>> net = TimeNet(["p", "q", "done"], (1, 0, 0), [("a", {0: 1}, {1: 1}, 2, 4),
+    ...                                                ("b", {1: 1}, {2: 1}, 1, 1)])
+    >>> goal_dates(net, lambda m: m[2] > 0)
+    (Fraction(3, 1), Fraction(5, 1))
+    """
+    user_terminal = kw.get("terminal") or (lambda m: False)
+    kw = dict(kw, terminal=lambda m: goal(m) or user_terminal(m))
+    if graph is None:
+        graph = explore_classes(net, max_states=max_states, **kw)
+        if not graph.complete:
+            return None
+    goals = [k for k, c in enumerate(graph.classes) if goal(c[0])]
+    if not goals:
+        return None
+    preds: list[list[int]] = [[] for _ in graph.classes]
+    for k, edges in enumerate(graph.succ):
+        for _, j in edges:
+            preds[j].append(k)
+    co = set(goals)
+    stack = list(goals)
+    while stack:
+        k = stack.pop()
+        for j in preds[k]:
+            if j not in co:
+                co.add(j)
+                stack.append(j)
+    colour: dict[int, int] = {}
+    cyclic = False
+    for root in co:
+        if root in colour or cyclic:
+            continue
+        colour[root] = 1
+        path = [(root, iter(graph.succ[root]))]
+        while path and not cyclic:
+            k, it = path[-1]
+            nxt = next(it, None)
+            if nxt is None:
+                colour[k] = 2
+                path.pop()
+                continue
+            j = nxt[1]
+            if j not in co:
+                continue
+            if colour.get(j) == 1:
+                cyclic = True
+            elif j not in colour:
+                colour[j] = 1
+                path.append((j, iter(graph.succ[j])))
+    keys = {graph.classes[k] for k in co}
+    return earliest_latest(net, goal, keys, cyclic, max_states=max_states, **kw)

@@ -32,7 +32,7 @@ from .explore import explore
 from .guards import AfterMeasured
 from .mission_net import AUX_ROLES, MissionNet
 from .ptnet import PtNet
-from .stateclass import TimeNet, earliest_latest, explore_classes
+from .stateclass import TimeNet, explore_classes, goal_dates
 
 __all__ = ["Report", "Defect", "validate_mission", "validate_ptnet", "validate_net"]
 
@@ -317,47 +317,8 @@ def validate_mission(net: MissionNet, max_states: Optional[int] = None, **limits
 
 def _duration(g, tnet, goal_classes, goal_i, hooks, max_states) -> Optional[dict]:
     """Exact earliest and latest dates of reaching done (max None: unbounded)."""
-    preds: list[list[int]] = [[] for _ in g.classes]
-    for k, edges in enumerate(g.succ):
-        for _, j in edges:
-            preds[j].append(k)
-    co = set(goal_classes)
-    stack = list(goal_classes)
-    while stack:
-        k = stack.pop()
-        for j in preds[k]:
-            if j not in co:
-                co.add(j)
-                stack.append(j)
-    # a cycle among the classes that reach done makes the latest date unbounded
-    colour = {}
-    cyclic = False
-    for root in co:
-        if root in colour:
-            continue
-        colour[root] = 1
-        path = [(root, iter(g.succ[root]))]
-        while path and not cyclic:
-            k, it = path[-1]
-            nxt = next(it, None)
-            if nxt is None:
-                colour[k] = 2
-                path.pop()
-                continue
-            j = nxt[1]
-            if j not in co:
-                continue
-            if colour.get(j) == 1:
-                cyclic = True
-            elif j not in colour:
-                colour[j] = 1
-                path.append((j, iter(g.succ[j])))
-        if cyclic:
-            break
-    keys = {g.classes[k] for k in co}
-    found = earliest_latest(tnet, lambda m: m[goal_i] > 0, keys, cyclic,
-                            max_states=None if max_states is None else 20 * max_states,
-                            **hooks)
+    found = goal_dates(tnet, lambda m: m[goal_i] > 0, g,
+                       max_states=None if max_states is None else 20 * max_states, **hooks)
     if found is None:
         return None
     lo, hi = found

@@ -1,0 +1,228 @@
+"""State classes of time Petri nets against an independent brute force: the integer-time
+discretisation of the same nets (for closed intervals with integer bounds, the integer-time
+runs reach the same markings, fire the same transitions and attain the same extreme dates as
+dense time), on seeded random small nets."""
+
+from __future__ import annotations
+
+import heapq
+import math
+import random
+from fractions import Fraction
+
+import pytest
+
+from petri.stateclass import TimeNet, explore_classes, goal_dates
+
+INF = math.inf
+
+
+def random_net(rng: random.Random):
+    n_places = rng.randint(2, 4)
+    trs = []
+    for k in range(rng.randint(2, 5)):
+        pre = {p: 1 for p in rng.sample(range(n_places), rng.randint(1, min(2, n_places)))}
+        post = {p: 1 for p in rng.sample(range(n_places), rng.randint(0, min(2, n_places)))}
+        lo = rng.randint(0, 3)
+        hi = INF if rng.random() < 0.3 else lo + rng.randint(0, 3)
+        trs.append((f"t{k}", pre, post, lo, hi))
+    initial = [0] * n_places
+    for p in rng.sample(range(n_places), rng.randint(1, 2)):
+        initial[p] = 1
+    return n_places, initial, trs
+
+
+class Brute:
+    """Integer-time semantics: a state is a marking and the integer clock of each enabled
+    transition (capped at its earliest time when it has no latest: beyond that it makes no
+    difference). Moves: fire a transition whose clock is in its interval, or let one time unit
+    pass when no enabled transition would overshoot its latest time."""
+
+    def __init__(self, n_places, initial, trs, goal=None, cap=4):
+        self.trs, self.goal, self.cap = trs, goal, cap
+        self.start = (tuple(initial), self._clocks(tuple(initial), None, None, {}))
+
+    def enabled(self, m, k):
+        return all(m[p] >= w for p, w in self.trs[k][1].items())
+
+    def _clocks(self, m, fired, between, old):
+        out = []
+        for k in range(len(self.trs)):
+            if not self.enabled(m, k):
+                continue
+            keep = (fired is not None and k != fired and k in old
+                    and all(between[p] >= w for p, w in self.trs[k][1].items()))
+            out.append((k, old[k] if keep else 0))
+        return tuple(out)
+
+    def moves(self, state):
+        m, clocks = state
+        if self.goal is not None and m[self.goal]:
+            return
+        old = dict(clocks)
+        for k, c in clocks:
+            _, pre, post, lo, hi = self.trs[k]
+            if lo <= c <= hi:
+                between = list(m)
+                for p, w in pre.items():
+                    between[p] -= w
+                m2 = list(between)
+                for p, w in post.items():
+                    m2[p] += w
+                if max(m2) > self.cap:
+                    raise OverflowError
+                m2 = tuple(m2)
+                yield ("fire", k), (m2, self._clocks(m2, k, between, old)), 0
+        if all(c + 1 <= self.trs[k][4] for k, c in clocks):
+            ticked = tuple((k, min(c + 1, self.trs[k][3]) if self.trs[k][4] == INF else c + 1)
+                           for k, c in clocks)
+            yield ("tick", None), (m, ticked), 1
+
+    def explore(self, limit=20000):
+        seen = {self.start}
+        edges = {}
+        queue = [self.start]
+        while queue:
+            s = queue.pop()
+            edges[s] = list(self.moves(s))
+            for _, s2, _ in edges[s]:
+                if s2 not in seen:
+                    seen.add(s2)
+                    queue.append(s2)
+                    if len(seen) > limit:
+                        raise OverflowError
+        return seen, edges
+
+
+def brute_dates(brute: Brute, seen, edges):
+    """Earliest and latest first date of a goal marking (inf: unbounded), or None."""
+    goal = brute.goal
+    best = {brute.start: 0}
+    heap = [(0, 0, brute.start)]
+    n = 1
+    while heap:
+        d, _, s = heapq.heappop(heap)
+        if d > best[s]:
+            continue
+        for _, s2, w in edges[s]:
+            if d + w < best.get(s2, INF):
+                best[s2] = d + w
+                heapq.heappush(heap, (d + w, n, s2))
+                n += 1
+    goals = [s for s in seen if s[0][goal]]
+    if not goals:
+        return None
+    lo = min(best[s] for s in goals if s in best)
+    # latest: longest path to a goal over the states that reach one; a cycle there: unbounded
+    preds = {s: [] for s in seen}
+    for s, out in edges.items():
+        for _, s2, _ in out:
+            preds[s2].append(s)
+    co, stack = set(goals), list(goals)
+    while stack:
+        s = stack.pop()
+        for p in preds[s]:
+            if p not in co:
+                co.add(p)
+                stack.append(p)
+    memo, on = {}, set()
+
+    def longest(s):
+        if s[0][goal]:
+            return 0
+        if s in memo:
+            return memo[s]
+        if s in on:
+            return INF
+        on.add(s)
+        v = -INF
+        for _, s2, w in edges[s]:
+            if s2 in co:
+                v = max(v, w + longest(s2))
+        on.discard(s)
+        memo[s] = v
+        return v
+
+    import sys
+    sys.setrecursionlimit(100000)
+    return lo, longest(brute.start)
+
+
+def test_the_example_of_the_issue_timeout_cannot_fire():
+    # an arrival [5,10] beside a timeout [20,20]: the arrival must fire by 10 (TINA's semantics)
+    net = TimeNet(["p", "done", "abort"], (1, 0, 0), [("arrive", {0: 1}, {1: 1}, 5, 10),
+                                                      ("timeout", {0: 1}, {2: 1}, 20, 20)])
+    g = explore_classes(net)
+    assert {net.transitions[t].id for t in g.fired} == {"arrive"}
+    assert goal_dates(net, lambda m: m[1] > 0) == (5, 10)
+
+
+def test_a_clock_survives_a_firing_that_leaves_it_enabled():
+    # p -> arm -> q; the timeout reads only the clock place, so the arming does not restart it
+    net = TimeNet(["p", "q", "clock", "late", "done", "abort"], (1, 0, 1, 0, 0, 0), [
+        ("arm", {0: 1}, {1: 1}, 3, 3), ("tick", {2: 1}, {3: 1}, 10, 10),
+        ("arrive", {1: 1, 2: 1}, {4: 1}, 8, INF), ("late", {1: 1, 3: 1}, {5: 1}, 0, 0)])
+    # arrive is enabled at 3 and may fire from 11 on: the tick at 10 always comes first
+    g = explore_classes(net)
+    assert "arrive" not in {net.transitions[t].id for t in g.fired}
+    assert goal_dates(net, lambda m: m[5] > 0) == (10, 10)
+
+
+@pytest.mark.parametrize("seed", range(120))
+def test_state_classes_agree_with_integer_time_brute_force(seed):
+    rng = random.Random(seed)
+    n, initial, trs = random_net(rng)
+    goal = max(p for p in range(n) if not initial[p]) if 0 in initial else None
+    if goal is None:
+        pytest.skip("every place marked at the start")
+    brute = Brute(n, initial, trs)
+    try:
+        seen, edges = brute.explore()
+    except OverflowError:
+        pytest.skip("unbounded or too large for the brute force")
+    net = TimeNet([f"p{i}" for i in range(n)], initial, trs)
+    g = explore_classes(net, max_states=5000)
+    assert g.complete
+    markings = {c[0] for c in g.classes}
+    assert markings == {s[0] for s in seen}
+    fired = {k for s in edges for (kind, k), _, _ in edges[s] if kind == "fire"}
+    assert g.fired == fired
+    # deadlocks: no transition enabled and no way for time to pass... or time passes for ever
+    dead_classes = {c[0] for c in g.classes if not c[2]}
+    dead_brute = {s[0] for s in seen if not s[1]}
+    assert dead_classes == dead_brute
+    # dates of first reaching the goal place
+    gbrute = Brute(n, initial, trs, goal=goal)
+    try:
+        gseen, gedges = gbrute.explore()
+    except OverflowError:
+        pytest.skip("too large")
+    want = brute_dates(gbrute, gseen, gedges)
+    got = goal_dates(net, lambda m: m[goal] > 0, max_states=20000)
+    if want is None:
+        assert got is None
+    else:
+        assert got is not None
+        assert (Fraction(got[0]), got[1]) == (Fraction(want[0]), want[1]) or \
+            (got[0] == want[0] and got[1] == want[1])
+
+
+def test_random_nets_are_not_all_trivial():
+    """The seeds above cover timeouts that cannot fire, unbounded and cyclic nets."""
+    kinds = set()
+    for seed in range(120):
+        rng = random.Random(seed)
+        n, initial, trs = random_net(rng)
+        try:
+            Brute(n, initial, trs).explore()
+        except OverflowError:
+            continue
+        net = TimeNet([f"p{i}" for i in range(n)], initial, trs)
+        g = explore_classes(net, max_states=5000)
+        if len(g.fired) < len(trs):
+            kinds.add("dead transition")
+        if any(j <= k for k, e in enumerate(g.succ) for _, j in e):
+            kinds.add("cycle")
+        if any(g.time_can_diverge(k) for k in range(len(g.classes)) if g.classes[k][2]):
+            kinds.add("time diverges")
+    assert kinds == {"dead transition", "cycle", "time diverges"}
