@@ -209,7 +209,7 @@ def fixed_points(iso: Isobath, headings: Sequence[float], *, spacing: Optional[f
     t_lo, t_hi = np.zeros(len(i)), np.ones(len(i))
     alive = np.ones(len(i), dtype=bool)
     ref = sig[i]
-    for _ in range(26):  # 2^-26 of a start spacing
+    for _ in range(16):  # 2^-16 of a start spacing
         t = 0.5 * (t_lo + t_hi)
         fm, okm, sm, _ = G(iso.arc_add(lo, t * width, c), c)
         good = okm & (sm == ref).all(axis=1)
@@ -217,7 +217,14 @@ def fixed_points(iso: Isobath, headings: Sequence[float], *, spacing: Optional[f
         up = good & (fm > 0)
         t_lo = np.where(up, t, t_lo)
         t_hi = np.where(good & ~up, t, t_hi)
-    star = iso.arc_add(lo, 0.5 * (t_lo + t_hi) * width, c)
+    # a last secant step inside the bracket: G is piecewise linear, so it is nearly exact
+    f_lo, _, _, _ = G(iso.arc_add(lo, t_lo * width, c), c)
+    f_hi, _, _, _ = G(iso.arc_add(lo, t_hi * width, c), c)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t_sec = t_lo + (t_hi - t_lo) * f_lo / (f_lo - f_hi)
+    t_mid = np.where(np.isfinite(t_sec) & (t_sec >= t_lo) & (t_sec <= t_hi), t_sec,
+                     0.5 * (t_lo + t_hi))
+    star = iso.arc_add(lo, t_mid * width, c)
     h = 0.25 * spacing
     fp, okp, sp, _ = G(iso.arc_add(star, h, c), c)
     fm, okm, smm, _ = G(iso.arc_add(star, -h, c), c)
@@ -287,11 +294,7 @@ def measure_capture(iso: Isobath, cycle: Cycle, *, max_radius: Optional[float] =
         dn = (radii[:, None] * np.cos(theta)[None, :]).ravel()
         e = np.concatenate([[b[z, 0]], b[z, 0] + de])
         nn = np.concatenate([[b[z, 1]], b[z, 1] + dn])
-        res = lap(iso, heads, e, nn, laps=laps, goings=goes)
-        fe, fn = res.east[:, -n:], res.north[:, -n:]
-        with np.errstate(invalid="ignore"):
-            err = np.hypot(fe - target[:, 0], fn - target[:, 1]).max(axis=1)
-            conv = res.ok & (err <= tol)
+        conv = _converges(iso, heads, goes, e, nn, target, tol, laps)
         if not conv[0]:
             per_zone.append(0.0)
             continue
@@ -304,6 +307,29 @@ def measure_capture(iso: Isobath, cycle: Cycle, *, max_radius: Optional[float] =
     if arcs:
         cycle.capture_arcs = _capture_arcs(iso, cycle, tol, laps, 4 * max_radius)
     return cycle
+
+
+def _converges(iso: Isobath, headings, goings, east, north, target, tol: float,
+               laps: int) -> np.ndarray:
+    """Which starts, flying ``laps`` laps at most, end a lap with every bounce within ``tol``
+    of ``target`` (the cycle's bounces in flying order). Starts stop once they converge or
+    are lost, so that a strongly contracting cycle costs a few laps only."""
+    n = len(headings)
+    e = np.asarray(east, dtype=float).copy()
+    nn = np.asarray(north, dtype=float).copy()
+    conv = np.zeros(len(e), dtype=bool)
+    active = np.arange(len(e))
+    for _ in range(laps):
+        if not len(active):
+            break
+        res = lap(iso, headings, e[active], nn[active], goings=goings)
+        with np.errstate(invalid="ignore"):
+            err = np.hypot(res.east - target[:, 0], res.north - target[:, 1]).max(axis=1)
+        done = res.ok & (err <= tol)
+        conv[active[done]] = True
+        e[active], nn[active] = res.east[:, -1], res.north[:, -1]
+        active = active[res.ok & ~done]
+    return conv
 
 
 def _capture_arcs(iso: Isobath, cycle: Cycle, tol: float, laps: int, window: float) -> list:
@@ -321,13 +347,9 @@ def _capture_arcs(iso: Isobath, cycle: Cycle, tol: float, laps: int, window: flo
         offs = np.arange(-window, window + step, step)
         s = iso.arc_add(np.full(len(offs), s0[0]), offs, np.full(len(offs), c[0]))
         e, nn, _ = iso.point(s)
-        res = lap(iso, _rotate(cycle.headings, z), e, nn, laps=laps,
-                  goings=_rotate(cycle.goings, z))
         target = np.roll(b, -(z + 1), axis=0)
-        with np.errstate(invalid="ignore"):
-            err = np.hypot(res.east[:, -n:] - target[:, 0],
-                           res.north[:, -n:] - target[:, 1]).max(axis=1)
-        conv = res.ok & (err <= tol)
+        conv = _converges(iso, _rotate(cycle.headings, z), _rotate(cycle.goings, z), e, nn,
+                          target, tol, laps)
         mid = len(offs) // 2
         if not conv[mid]:
             continue

@@ -169,14 +169,10 @@ def cmd_discover(args, out) -> int:
 
     if not os.path.exists(args.bathymetry):
         raise UsageError(f"{args.bathymetry}: no such file")
-    bathy = Bathymetry.load(args.bathymetry, kriging=args.kriging)
-    isobaths = args.isobath or default_isobaths(bathy, args.min_depth)
-    for d in isobaths:
+    for d in args.isobath or ():
         if d <= args.min_depth:
             raise UsageError(f"isobath {d:g} m is not deeper than --min-depth "
                              f"{args.min_depth:g} m: a vehicle could not fly it safely")
-    if not isobaths:
-        raise UsageError(f"{args.bathymetry}: no water deeper than {args.min_depth:g} m")
     if args.headings:
         from discover.search import why_excluded
         for hl in args.headings:
@@ -186,6 +182,10 @@ def cmd_discover(args, out) -> int:
     if args.lattice > 180:
         raise UsageError(f"--lattice {args.lattice:g}: at most 180 degrees")
     area = read_area(args.area) if args.area else None
+    bathy = Bathymetry.load(args.bathymetry, kriging=args.kriging)
+    isobaths = args.isobath or default_isobaths(bathy, args.min_depth)
+    if not isobaths:
+        raise UsageError(f"{args.bathymetry}: no water deeper than {args.min_depth:g} m")
     name = args.name or os.path.splitext(os.path.basename(args.output or args.bathymetry))[0]
 
     def run(mapper):
