@@ -259,6 +259,21 @@ def test_a_local_metre_grid_is_read_as_it_is(tmp_path):
     assert np.allclose(b.depths, depth, equal_nan=True)
 
 
+def test_an_esri_ascii_grid_is_read_as_a_raster(tmp_path):
+    # elevation models often come as ESRI ASCII grids: elevation, nodata, no CRS
+    text = ("ncols 4\nnrows 3\nxllcorner 100\nyllcorner 200\ncellsize 10\n"
+            "NODATA_value -9999\n-1 -2 -3 -9999\n-1 -2 -3 -4\n1 -2 -3 -4\n")
+    for name in ("mnt.asc", "mnt.grid"):   # by the extension, and by the content
+        path = tmp_path / name
+        path.write_text(text)
+        assert file_kind(path) == "geotiff"
+        b = Bathymetry.load(str(path))
+        assert b.x.tolist() == [105.0, 115.0, 125.0, 135.0] and b.y.tolist() == [205.0, 215.0,
+                                                                                   225.0]
+        assert b.depths.tolist()[0] == [-1.0, 2.0, 3.0, 4.0]     # the last row is the south
+        assert math.isnan(b.depths[2, 3]) and b.is_land(105.0, 205.0)
+
+
 def test_uneven_axes_are_resampled(tmp_path):
     x = np.array([0.0, 1.0, 3.0, 6.0, 10.0])
     y = np.array([0.0, 2.0, 4.0])

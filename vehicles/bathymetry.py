@@ -263,7 +263,8 @@ def _axis(lo: float, hi: float, step: float, snap: bool) -> np.ndarray:
 
 
 _NETCDF_EXTENSIONS = (".nc", ".nc4", ".cdf", ".netcdf")
-_GEOTIFF_EXTENSIONS = (".tif", ".tiff", ".gtiff")
+# GeoTIFF, and the ESRI ASCII grids many elevation models come in (read by GDAL likewise)
+_GEOTIFF_EXTENSIONS = (".tif", ".tiff", ".gtiff", ".asc")
 _NETCDF_MAGIC = (b"CDF\x01", b"CDF\x02", b"CDF\x05", b"\x89HDF\r\n\x1a\n")
 _TIFF_MAGIC = (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+")
 
@@ -289,7 +290,7 @@ def file_kind(path: Union[str, os.PathLike]) -> str:
         return "points"
     if head.startswith(_NETCDF_MAGIC):
         return "netcdf"
-    if head.startswith(_TIFF_MAGIC):
+    if head.startswith(_TIFF_MAGIC) or head.lower().startswith(b"ncols"):
         return "geotiff"
     return "points"
 
@@ -503,8 +504,9 @@ class Bathymetry:
         """Read a bathymetry file: a point file, a NetCDF grid or a GeoTIFF.
 
         The format is told by the extension (``.nc``, ``.nc4``, ``.cdf``, ``.netcdf``:
-        NetCDF; ``.tif``, ``.tiff``: GeoTIFF), else by the file's first bytes (NetCDF 3 and
-        HDF5 / NetCDF 4 signatures, TIFF byte orders); anything else is a point file.
+        NetCDF; ``.tif``, ``.tiff``: GeoTIFF; ``.asc``: an ESRI ASCII grid, read as a
+        GeoTIFF is), else by the file's first bytes (NetCDF 3 and HDF5 / NetCDF 4
+        signatures, TIFF byte orders, ``ncols``); anything else is a point file.
 
         Parameters
         ----------

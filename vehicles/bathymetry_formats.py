@@ -520,7 +520,8 @@ def _band_says_depth(description: Optional[str], tags: dict) -> bool:
 
 def read_geotiff(path: Union[str, os.PathLike], *, origin: Optional[tuple] = None,
                  resolution: Optional[float] = None) -> Grid:
-    """Read a GeoTIFF bathymetry (band 1) with rasterio.
+    """Read a GeoTIFF bathymetry (band 1) with rasterio; any raster GDAL reads (an ESRI
+    ASCII grid, say) is read the same way.
 
     Parameters
     ----------
@@ -568,7 +569,7 @@ def read_geotiff(path: Union[str, os.PathLike], *, origin: Optional[tuple] = Non
                                          {**src.tags(), **src.tags(1)})
     except RasterioError as e:
         text = str(e).splitlines()[0] if str(e) else type(e).__name__
-        raise _error(f"not a GeoTIFF rasterio can read: {text}", path) from None
+        raise _error(f"not a GeoTIFF (or raster) rasterio can read: {text}", path) from None
     values[np.isinf(values)] = np.nan
     if not depth:
         values = -values
