@@ -289,9 +289,11 @@ def write_docs(path: Path = DOCS) -> None:
         rows.append({**row, "step": step, "leg": leg})
     crossing = ["| mission | step | leg | freeze at (s) | outcome | arrival on frozen readings |",
                 "| --- | ---: | --- | ---: | --- | --- |"]
+    n_stale = 0
     for name, step, leg, at in crossing_cases():
         report, row = run_fault(name, "freeze", at)
         stale = stale_arrivals(mission_setup(name)[2], report, step, at)
+        n_stale += bool(stale)
         crossing.append(f"| {name} | {step} | {leg} | {at:g} | {row['status']} ({row['cause']}) "
                         f"| {'yes, at ' + format(stale[0]['time'], 'g') if stale else 'no'} |")
     text = path.read_text()
@@ -305,7 +307,11 @@ def write_docs(path: Path = DOCS) -> None:
              f"far the firings moved from the fault-free run's (true time).\n\n"
              f"{table(rows)}\n\nA frozen echosounder just before each isobath arrival of the "
              f"fault-free run (the detector is counting its `confirm` readings; a repeated "
-             f"reading must not count):\n\n" + "\n".join(crossing) + f"\n{END}")
+             f"reading must not count):\n\n" + "\n".join(crossing) + "\n\n"
+             + (f"**Open defect**: in {n_stale} of these runs the supervisor's isobath detector "
+                f"counted a repeated (frozen) reading as a confirmation and fired the arrival "
+                f"(`test_a_frozen_sounder_confirms_no_crossing` fails until it does not)."
+                if n_stale else "No arrival fires on a frozen reading.") + f"\n{END}")
     text = re.sub(re.escape(BEGIN) + r".*?" + re.escape(END), lambda m: block, text,
                   flags=re.S)
     path.write_text(text)
