@@ -57,7 +57,7 @@ from petri.ptnet import PtNet  # noqa: E402
 
 MCC = REPO.parent / "shared" / "mcc"
 TARGET_STATES = 100_000  # the targets hold on nets of this many states or more
-TARGET_VS_SNAKES, TARGET_VS_PLAIN = 100.0, 2.0
+TARGET_VS_SNAKES, TARGET_VS_PLAIN = 100.0, 5.0
 
 
 # -- the straightforward explorer ---------------------------------------------------------
@@ -134,14 +134,22 @@ def snakes_rate(net: PtNet, budget: float) -> tuple[float, bool, int, tuple]:
     return expanded / elapsed, finished, expanded, counts
 
 
-def timed(function, *args, repeat: int = 1):
-    """Best wall time of ``repeat`` calls, and the last result."""
-    best = float("inf")
+def timed(function, *args, repeat: int = 3):
+    """Wall times of ``repeat`` calls: (median, fastest, slowest), and the last result."""
+    times = []
     for _ in range(repeat):
         start = time.perf_counter()
         result = function(*args)
-        best = min(best, time.perf_counter() - start)
-    return best, result
+        times.append(time.perf_counter() - start)
+    times.sort()
+    return (times[len(times) // 2], times[0], times[-1]), result
+
+
+def rate_text(states: int, times) -> str:
+    """States per second at the median time, with the spread over the runs."""
+    median, fastest, slowest = times
+    return (f"{states / median:,.0f} ({states / slowest / 1000:,.0f}k-"
+            f"{states / fastest / 1000:,.0f}k)")
 
 
 # -- generated nets -----------------------------------------------------------------------
@@ -205,30 +213,33 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     budget = args.snakes_budget or (3.0 if args.quick else 10.0)
 
-    header = ("| net | source | states | edges | ours (states/s) | plain BFS (states/s) "
+    header = ("| net | source | states | edges | ours (states/s: median (slowest-fastest)) "
+              "| plain BFS (states/s: median (slowest-fastest)) "
               "| SNAKES (states/s) | ours / plain | ours / SNAKES |")
     rows = [header, "|" + "---|" * 9]
     print(header)
     print(rows[1])
     failures = []
     ratios = []  # (states, ours / plain, ours / SNAKES) per net
+    explore(philosophers(3), None)  # the compiled loop's first use loads (or compiles) it
     for name, source, net in nets(args.quick, args.pnml):
-        # Quick runs are repeated (best of 5): one is within timer and scheduling noise.
-        ours_time, ours = timed(explore, net, None)
-        if ours_time < 0.5:
-            ours_time, ours = timed(explore, net, None, repeat=5)
-        plain_time, plain = timed(plain_bfs, net)
-        if plain_time < 0.5:
-            plain_time, plain = timed(plain_bfs, net, repeat=5)
+        # Medians of 3 runs, of 7 for short ones (within timer and scheduling noise).
+        ours_times, ours = timed(explore, net, None)
+        if ours_times[0] < 0.5:
+            ours_times, ours = timed(explore, net, None, repeat=7)
+        plain_times, plain = timed(plain_bfs, net)
+        if plain_times[0] < 0.5:
+            plain_times, plain = timed(plain_bfs, net, repeat=7)
         snakes_speed, finished, expanded, snakes_counts = snakes_rate(net, budget)
         ours_counts = (ours.states, ours.edges, ours.deadlocks)
         if plain != ours_counts or (finished and snakes_counts != ours_counts):
             failures.append(f"{name}: ours {ours_counts}, plain {plain}, "
                             f"SNAKES {snakes_counts or 'unfinished'}")
-        ours_rate, plain_rate = ours.states / ours_time, plain[0] / plain_time
+        ours_rate, plain_rate = ours.states / ours_times[0], plain[0] / plain_times[0]
         snakes_note = "" if finished else f" (prefix: {expanded} states in {budget:g} s)"
-        row = (f"| {name} | {source} | {ours.states:,} | {ours.edges:,} | {ours_rate:,.0f} "
-               f"| {plain_rate:,.0f} | {snakes_speed:,.0f}{snakes_note} "
+        row = (f"| {name} | {source} | {ours.states:,} | {ours.edges:,} "
+               f"| {rate_text(ours.states, ours_times)} "
+               f"| {rate_text(plain[0], plain_times)} | {snakes_speed:,.0f}{snakes_note} "
                f"| {ours_rate / plain_rate:.1f}x | {ours_rate / snakes_speed:,.0f}x |")
         rows.append(row)
         ratios.append((ours.states, ours_rate / plain_rate, ours_rate / snakes_speed))
@@ -252,13 +263,19 @@ def main(argv=None) -> int:
         f"`bench/petri.py{' --quick' if args.quick else ''}`, {datetime.date.today()}, "
         f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy "
         f"{np.__version__}, SNAKES {snakes.version}. States per second over the whole "
-        "exploration (states, firings and deadlocks counted); ours and the plain BFS agree "
+        "exploration (states, firings and deadlocks counted), the median of 3 runs (7 for "
+        "runs under half a second) with the slowest and fastest run's rates beside it. "
+        "Ours is `petri.explore.explore`: its breadth-first loop compiled with numba (loaded "
+        "from numba's cache; one warm-up exploration before the table, so compilation is not "
+        "timed). The plain BFS is the tightest straightforward Python: tuple markings in a "
+        "set, a deque, arcs as index lists, a `for` loop that stops at the first short input "
+        "place. Ours and the plain BFS agree "
         "on the counts of every net, and SNAKES too where it finished. SNAKES ran at most "
         f"{budget:g} s per net; a *prefix* rate is measured on the part it explored in that "
         "time, which flatters it (its queue slows down as it grows). Nets of a few hundred "
         "states or less measure mostly fixed costs (compiling the net to arrays, some numpy "
         "calls: about a millisecond), where the plain BFS can be faster; the targets (100x "
-        f"SNAKES, 2x the plain BFS) are for nets of {TARGET_STATES:,} states or more. "
+        f"SNAKES, {TARGET_VS_PLAIN:g}x the plain BFS) are for nets of {TARGET_STATES:,} states or more. "
         "Timings come from a shared machine and vary by some tens of per cent between runs.",
         "",
         *rows,
