@@ -55,15 +55,17 @@ Examples
 >>> mission = parse_mission('''
 ... gozone: 1
 ... name: tri
-... zones: {a: [-28, 30.5], b: [-5, 53], c: [-5, 25]}
+... detection: {hysteresis: 0.05, confirm: 1}
+... zones: {a: [-17, 33], b: [8, 58], c: [8, 18]}
 ... cycles:
 ...   tri:
-...     - {from: a, to: b, heading: 45, until: {crosses: 2.0, going: deeper}}
-...     - {from: b, to: c, heading: 180, until: {crosses: 1.5, going: shallower}}
-...     - {from: c, to: a, heading: 300, until: {crosses: 2.0, going: deeper}}
+...     - {from: a, to: b, heading: 45, until: {crosses: 2.2, going: deeper}}
+...     - {from: b, to: c, heading: 180, until: {crosses: 1.4, going: shallower}}
+...     - {from: c, to: a, heading: 300, until: {crosses: 1.8, going: deeper}}
 ... ''', "tri.yaml")
->>> cert = certify_cycle(mission, "tri", bottom, heading_error=0.5, depth_error=0.01)
->>> cert.certified, 0.4 < cert.lap_factor[0] <= cert.lap_factor[1] < 0.8, cert.capture_radius > 1
+>>> cert = certify_cycle(mission, "tri", bottom)
+>>> lo, hi = cert.lap_factor
+>>> cert.certified, 0.013 < lo <= hi < 0.014, cert.capture_radius > 1
 (True, True, True)
 """
 
@@ -98,6 +100,43 @@ def _codac():
         pass
     import codac
     return codac
+
+
+class _UpwardRounding:
+    """The FPU rounding mode codac's interval arithmetic relies on, for the time of a proof.
+
+    codac (through its interval library) computes bounds with the processor rounding upward,
+    and leaves it so: after it, every float operation of the process would round upward. The
+    certificate sets the mode codac uses while it runs (so no codac operation ever runs in
+    round-to-nearest, where its bounds are not outward) and puts the caller's mode back after.
+    """
+
+    _libm = None
+    _upward = None
+
+    def __enter__(self):
+        cls = type(self)
+        if cls._libm is None:
+            import ctypes
+            import ctypes.util
+            try:
+                cls._libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
+                before = cls._libm.fegetround()
+                c = _codac()
+                _ = c.Interval(1.0) / c.Interval(3.0)  # codac switches to its mode here
+                cls._upward = cls._libm.fegetround()
+                cls._libm.fesetround(before)
+            except (OSError, AttributeError):  # pragma: no cover - no C library to ask
+                cls._libm = False
+        self.saved = cls._libm.fegetround() if cls._libm else None
+        if cls._libm and cls._upward is not None:
+            cls._libm.fesetround(cls._upward)
+        return self
+
+    def __exit__(self, *exc):
+        if self.saved is not None:
+            type(self)._libm.fesetround(self.saved)
+        return False
 
 
 # ---------------------------------------------------------------------------------------------
@@ -538,6 +577,17 @@ class _Intervals:
 
     # -- the section -------------------------------------------------------------------
 
+    def section_reach(self, rho: float) -> float:
+        """A first half-length of the section's neighbourhood for the region ``+/-rho``."""
+        g, h = self.grid, 0.25 * self.grid.cell
+        p, u0, n0 = self.p, self.u0, self.n0
+        du = (g.depth(*(p + h * u0)) - g.depth(*(p - h * u0))) / (2 * h)
+        dn = (g.depth(*(p + h * n0)) - g.depth(*(p - h * n0))) / (2 * h)
+        if not (math.isfinite(du) and math.isfinite(dn)) or abs(du) < 1e-12:
+            return 4.0 * rho + 2.0 * g.cell
+        slant = abs(dn / du)  # metres along the heading per metre across, on the isobath
+        return 1.5 * (rho * slant + self.C.ub() / abs(du)) + 0.5 * g.cell
+
     def section(self, W, a: float, exact: bool = False):
         """The section points with ``w`` in ``W``: box, gradient there, the neighbourhood."""
         I, leg = self.I, self.model.legs[-1]
@@ -613,7 +663,11 @@ class _Intervals:
                     sv = (S * up[0], S * up[1])  # d(start + s u)/d(heading) at fixed s
                     k = (gx * sv[0] + gy * sv[1]) / gu
                     new[("heading", i)] = ((sv[0] - u[0] * k, sv[1] - u[1] * k), self.D)
-                    new[("depth", i)] = ((-u[0] / gu, -u[1] / gu), self.C)
+                    own = (-u[0] / gu, -u[1] / gu)
+                    if ("depth", i) in new:  # the section's offset is this crossing's too
+                        v, _ = new[("depth", i)]
+                        own = (v[0] + own[0], v[1] + own[1])
+                    new[("depth", i)] = (own, self.C)
                     B = self.tighten(centre, new, B)
                 symbols = new
                 _, gx, gy = self.encl(B[0], B[1], name)
@@ -828,14 +882,20 @@ class Certificate:
 
 
 def _down(v: float, digits: int = 6) -> float:
-    """Round towards -inf (a printed lower bound stays a lower bound)."""
+    """Round towards -inf (a printed lower bound stays a lower bound).
+
+    >>> _down(0.1234567), _up(0.1234561), _up(0.299231)
+    (0.123456, 0.123457, 0.299231)
+    """
     k = 10.0 ** digits
-    return math.floor(v * k) / k
+    r = float(f"{math.floor(v * k) / k:.{digits}f}")
+    return r if r <= v else r - 1.0 / k
 
 
 def _up(v: float, digits: int = 6) -> float:
     k = 10.0 ** digits
-    return math.ceil(v * k) / k
+    r = float(f"{math.ceil(v * k) / k:.{digits}f}")
+    return r if r >= v else r + 1.0 / k
 
 
 def certify_cycle(mission, cycle_id: str, bathymetry, heading_error: float = 0.0,
@@ -882,21 +942,26 @@ def certify_cycle(mission, cycle_id: str, bathymetry, heading_error: float = 0.0
         return base
     fixed = points[-1]
     base.bounces = {leg.target: (float(p[0]), float(p[1])) for leg, p in zip(model.legs, points)}
-    iv = _Intervals(grid, model, heading_error, depth_error, fixed)
-    prev = fixed
-    for i, leg in enumerate(model.legs):
-        length = float(np.hypot(*(points[i] - prev)))
-        prev = points[i]
-        iv.max_leg[i] = 2.0 * length + 10.0 * grid.cell
-    return _search(iv, base, grid, model, points)
+    try:
+        fd = lap_factor_fd(grid, model, fixed, h=1e-3 * grid.cell)
+    except TypeError:  # the float section map fails near the cycle: let the intervals say
+        fd = 0.0
+    with _UpwardRounding():
+        iv = _Intervals(grid, model, heading_error, depth_error, fixed)
+        prev = fixed
+        for i, leg in enumerate(model.legs):
+            length = float(np.hypot(*(points[i] - prev)))
+            prev = points[i]
+            iv.max_leg[i] = 2.0 * length + 10.0 * grid.cell
+        return _search(iv, base, grid, model, points, fd)
 
 
-def _search(iv: _Intervals, cert: Certificate, grid: BottomGrid, model: CycleModel, points):
+def _search(iv: _Intervals, cert: Certificate, grid: BottomGrid, model: CycleModel, points,
+            fd: float):
     I = iv.I
     longest = max(iv.max_leg.values())
     rho_max = min(0.25 * longest, 100.0 * grid.cell)
     rho_min = 1e-2 * grid.cell
-    fd = lap_factor_fd(grid, model, points[-1], h=1e-3 * grid.cell)
     if not abs(fd) < 1.0 - 1e-6:
         # neutral or unstable: no region can contract; report the checks on the smallest one
         iv.split = 0
@@ -960,26 +1025,32 @@ def _search(iv: _Intervals, cert: Certificate, grid: BottomGrid, model: CycleMod
 
 
 def _try(iv: _Intervals, rho: float):
-    """Certify the region ``[-rho, rho]``: (True, (g'(W), a)) or (False, _Fail)."""
+    """Certify the region ``[-rho, rho]``: (True, (g'(W), a)) or (False, _Fail).
+
+    ``a`` is the half-length of the section's neighbourhood along the last heading: as short
+    as the isobath's slant, the depth error and half a cell need, longer when the isobath or
+    the lap's end is not inside it.
+    """
     I = iv.I
     W = I(-rho, rho)
-    a = 4.0 * rho + 2.0 * iv.grid.cell
-    for _ in range(3):
+    a = iv.section_reach(rho)
+    for _ in range(4):
         try:
             dg, _, sig = iv.check(W, a)
             return True, (dg, a)
         except _Fail as fail:
-            if fail.check == NOT_INSIDE and "off the part" in fail.reason:
-                a *= 3.0
+            if (fail.check == NOT_INSIDE and "off the part" in fail.reason) or \
+                    (fail.check == NO_BOUNCE and "leaves the neighbourhood" in fail.reason):
+                a *= 2.0
                 continue
             return False, fail
-    return False, _Fail(NOT_INSIDE, "the lap ends off the part of the isobath where the "
-                        "region is defined")
+    return False, fail
 
 
 def _capture(iv: _Intervals, model: CycleModel, points, rho: float, a: float) -> float:
     """The largest half-side ``r`` such that from a box of it around each zone the cycle lands
-    in the certified region; bisection per zone, the smallest over the zones."""
+    in the certified region (the box whole, or paved by 3 x 3 boxes); bisection per zone, the
+    smallest over the zones."""
     I = iv.I
     W = I(-rho, rho)
     A = I(-a, a)
@@ -989,9 +1060,9 @@ def _capture(iv: _Intervals, model: CycleModel, points, rho: float, a: float) ->
         centre = points[k]
         first = (k + 1) % n
 
-        def lands(r):
-            c = (I(float(centre[0])), I(float(centre[1])))
-            X = (I(centre[0] - r, centre[0] + r), I(centre[1] - r, centre[1] + r))
+        def lands_box(cx, cy, r):
+            c = (I(cx), I(cy))
+            X = (I(cx - r, cx + r), I(cy - r, cy + r))
             R = I(-r, r)
             symbols = {"east": ((I(1.0), I(0.0)), R), "north": ((I(0.0), I(1.0)), R)}
             try:
@@ -1001,10 +1072,20 @@ def _capture(iv: _Intervals, model: CycleModel, points, rho: float, a: float) ->
                 return False
             return w.is_interior_subset(W) and s.is_interior_subset(A)
 
+        def lands(r):
+            # the box whole, else paved by 3 x 3 smaller boxes (tighter enclosures)
+            for k in (1, 3):
+                step = 2.0 * r / k
+                offsets = [(-r + step * (i + 0.5)) for i in range(k)]
+                if all(lands_box(float(centre[0]) + dx, float(centre[1]) + dy, r / k)
+                       for dx in offsets for dy in offsets):
+                    return True
+            return False
+
         lo, hi = 0.0, worst
         if lands(hi):
             continue
-        for _ in range(8):
+        for _ in range(6):
             mid = 0.5 * (lo + hi)
             if lands(mid):
                 lo = mid
