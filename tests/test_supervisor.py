@@ -214,3 +214,149 @@ def test_resume_refuses_a_journal_of_another_query(tmp_path):
     with pytest.raises(JournalError, match="another mission or query"):
         Supervisor.resume(journal, expect=other)
     assert Supervisor.resume(journal, expect=one).place == "s1_a_b"
+
+
+# --- faults, clocks, meta -------------------------------------------------------------------
+from reasoning.mission import Safety  # noqa: E402
+
+
+def fault_net(**safety):
+    plan = Plan.from_dict({"query": "hand-made", "start": "a", "steps": [
+        {"from": "a", "to": "b", "kind": "leg", "cycle": None, "lap": None, "cost": 100.0,
+         "heading": 90.0, "until": {"elapsed": 100.0}},
+        {"from": "b", "to": "c", "kind": "leg", "cycle": None, "lap": None, "cost": 100.0,
+         "heading": 0.0, "until": {"crosses": 2.0, "going": "deeper"}}]})
+    return build_mission_net(plan, speed=1.0, hysteresis=0.1, confirm=3, timeout_factor=3.0,
+                             safety=Safety(**{"sensor_timeout": 5.0, "min_depth": 0.5,
+                                              "max_duration": None, **safety}))
+
+
+def run_stream(sup, stream, dt=0.5, t_end=1000.0):
+    """stream(t, k) -> (t_obs, depth, heading); returns the mission time of the last fresh
+    echosounder reading seen before the end."""
+    t, k = 0.0, 0
+    while not sup.finished and t <= t_end:
+        t_obs, depth, heading = stream(t, k)
+        sup.step(Observation(t=t_obs, depth=depth, heading=heading))
+        t += dt
+        k += 1
+
+
+@pytest.mark.parametrize("fault_at", [30.0, 100.5, 101.5, 130.0])  # in step 1, 2 (arming, armed)
+def test_a_dead_echosounder_aborts_within_sensor_timeout_from_every_step(fault_at):
+    net = fault_net()
+    sup = Supervisor(net)
+
+    def stream(t, k):
+        if t >= fault_at:
+            return t, None, 90.0
+        if sup.step_number == 2 and t >= 101.0:
+            return t, 1.5 + 0.001 * (k % 3), 90.0  # armed (near side), not crossing
+        return t, 2.5 + 0.001 * (k % 3), 90.0
+    run_stream(sup, stream)
+    assert sup.aborted and sup.abort_reason == "echosounder_lost"
+    assert fault_at + 4.5 <= sup.fired[-1]["time"] <= fault_at + 5.0 + 1.0
+    assert sup.command.abort and sup.command.surface and sup.command.speed == 0.0
+    assert sup.state()["abort_reason"] == "echosounder_lost"
+
+
+def test_a_frozen_echosounder_and_a_silent_compass_are_lost_sensors():
+    net = fault_net()
+    sup = Supervisor(net, sensors=("echosounder", "compass"))
+    run_stream(sup, lambda t, k: (t, 2.5 + 0.001 * (k % 3),
+                                  None if t >= 20 else 90.0 + 0.1 * (k % 2)))
+    assert sup.abort_reason == "compass_lost" and 24.5 <= sup.fired[-1]["time"] <= 26.0
+    # without the compass among the sensors, a missing heading is no fault
+    sup = Supervisor(net)
+    run_stream(sup, lambda t, k: (t, 2.5 + 0.001 * (k % 3) if t < 40 else 2.5, None))
+    assert sup.abort_reason == "echosounder_lost"  # frozen at 2.5 from t = 40
+    assert 44.5 <= sup.fired[-1]["time"] <= 46.0
+
+
+def test_the_supervisor_refuses_the_compass_when_the_net_has_no_compass_fault():
+    plan = Plan.from_dict({"query": "q", "start": "a", "steps": [
+        {"from": "a", "to": "b", "kind": "leg", "cycle": None, "lap": None, "cost": 10.0,
+         "heading": 90.0, "until": {"elapsed": 10.0}}]})
+    net = build_mission_net(plan, sensors=("echosounder",))
+    Supervisor(net)
+    with pytest.raises(ValueError, match="compass_lost"):
+        Supervisor(net, sensors=("echosounder", "compass"))
+    with pytest.raises(ValueError, match="unknown sensor"):
+        Supervisor(net, sensors=("echosounder", "sonar"))
+
+
+def test_shallow_water_confirmed_aborts_a_spike_does_not():
+    net = fault_net()
+    sup = Supervisor(net)
+    run_stream(sup, lambda t, k: (t, 0.3 if k in (10, 11) else 2.5 + 0.001 * (k % 3), 90.0),
+               t_end=50.0)
+    assert not sup.finished  # two readings under 0.5 m: confirm is 3
+    sup = Supervisor(net)
+    run_stream(sup, lambda t, k: (t, 0.3 + 0.001 * (k % 3) if t >= 20 else 2.5 + 0.001 * (k % 3),
+                                  90.0))
+    assert sup.abort_reason == "shallow" and sup.fired[-1]["time"] == pytest.approx(21.0)
+
+
+def test_max_duration_aborts_at_the_endurance_budget():
+    net = fault_net(max_duration=150.0)
+    sup = Supervisor(net)
+    run_stream(sup, lambda t, k: (t, 2.5 + 0.001 * (k % 3), 90.0))
+    assert sup.abort_reason == "max_duration" and sup.fired[-1]["time"] == pytest.approx(150.0)
+
+
+@pytest.mark.parametrize("kind, jump", [("clock_backwards", -30.0), ("clock_backwards", -3600.0),
+                                        ("clock_jump", 3600.0), ("clock_invalid", math.nan),
+                                        ("clock_invalid", math.inf)])
+def test_clock_faults_neither_fire_nor_postpone_a_step(kind, jump):
+    net = fault_net()
+    reference = Supervisor(net)
+    run_stream(reference, lambda t, k: (t, 2.5 + 0.001 * (k % 3), 90.0), t_end=200.0)
+    sup = Supervisor(net)
+
+    def stream(t, k):
+        depth = 2.5 + 0.001 * (k % 3)
+        if t < 50.0:
+            return t, depth, 90.0
+        if math.isnan(jump) or math.isinf(jump):
+            return (jump if 50.0 <= t < 52.0 else t), depth, 90.0
+        return t + jump, depth, 90.0  # the clock stepped at t = 50 and goes on from there
+    run_stream(sup, stream, t_end=200.0)
+    assert kind in [e["kind"] for e in sup.events]
+    # the leg ends at 100 s of mission time, give or take one observation period
+    arrive = next(f for f in sup.fired if f["transition"] == "arrive_1")
+    ref = next(f for f in reference.fired if f["transition"] == "arrive_1")
+    assert abs(arrive["time"] - ref["time"]) <= 0.5 + 1e-9
+    assert not sup.aborted or sup.abort_reason == "timeout"
+
+
+def test_nan_time_does_not_disable_the_timeouts():
+    net = fault_net()
+    sup = Supervisor(net)
+    run_stream(sup, lambda t, k: (t if t < 10 else math.nan, 2.5 + 0.001 * (k % 3), 90.0))
+    # readings with no valid time are not fresh: the lost echosounder aborts
+    assert sup.aborted and sup.abort_reason == "echosounder_lost"
+    assert 14.5 <= sup.fired[-1]["time"] <= 16.0 and sup.fired[-1]["t"] is None
+
+
+def test_meta_sensors_and_abort_reason_come_back_on_resume(tmp_path):
+    journal = tmp_path / "run.jsonl"
+    net = fault_net()
+    meta = {"seed": 3, "current": [0.1, 0.0]}
+    sup = Supervisor(net, journal=journal, sensors=("echosounder", "compass"), meta=meta)
+    run_stream(sup, lambda t, k: (t, 2.5 + 0.001 * (k % 3), 90.0 + 0.1 * (k % 2)), t_end=105.0)
+    sup.close()
+    back = Supervisor.resume(journal, expect=net)
+    assert back.meta == meta and back.sensors == ("echosounder", "compass")
+    assert back.marking == sup.marking and back.time == sup.fired[-1]["time"]
+    assert back._enabled == {k: v for k, v in sup._enabled.items()}
+    # it goes on; a dead sounder after the resume still aborts on time
+    t = 106.0
+    while not back.finished:
+        back.step(Observation(t=t, depth=None, heading=90.0 + 0.1 * (t % 1)))
+        t += 0.5
+    assert back.abort_reason == "echosounder_lost" and back.fired[-1]["time"] <= 106.0 + 6.0
+    back.close()
+    again = Supervisor.resume(journal)
+    assert again.aborted and again.abort_reason == "echosounder_lost"
+    records, _ = read_journal(journal)
+    assert records[0]["meta"] == meta and records[0]["sensors"] == ["echosounder", "compass"]
