@@ -13,8 +13,12 @@ planner calls :func:`heuristic_order`:
    of 1 to 3 items elsewhere, forwards or reversed) while a move helps. Costs are asymmetric,
    so a reversed stretch is priced with prefix sums of the backward costs; each pass is
    O(k^2), evaluated with numpy one row at a time.
+   A single item moves with any of its zones, which also re-chooses its zone in place.
 3. the zone of each item re-chosen exactly for the new order (a Viterbi pass), then 2 again,
    until nothing changes.
+
+For few items, steps 1-3 run from up to :data:`MAX_STARTS` first items, the cheapest to enter, and the best order is kept; the work
+stays O(k^2) per pass since the number of starts shrinks as 1/k.
 
 Examples
 --------
@@ -37,6 +41,8 @@ __all__ = ["heuristic_order", "path_cost", "MAX_ROUNDS", "MAX_PASSES"]
 
 MAX_ROUNDS = 4  # local search, then zones re-chosen: at most this many times
 MAX_PASSES = 12  # improving passes of the local search per round
+MAX_STARTS = 8  # nearest-neighbour orders begun at different first items, for few items
+_MULTI_START_ITEMS = 400  # starts = min(MAX_STARTS, this // items): at least one
 _SEGMENT = 3  # longest stretch an Or-opt move carries
 
 
@@ -68,23 +74,40 @@ def heuristic_order(entry: np.ndarray, between: np.ndarray, layer_of: np.ndarray
     list of int or None
         The slots to enter, in visiting order, one per item; None when no order was found.
     """
+    k = int(layer_of[-1]) + 1
+    starts = np.flatnonzero(np.r_[True, layer_of[1:] != layer_of[:-1]])
+    ends = np.r_[starts[1:], len(layer_of)]
+    best = None
     with np.errstate(invalid="ignore", over="ignore"):
-        seq = _nearest_neighbour(entry, between, layer_of)
-        if seq is None:
-            return None
-        starts = np.flatnonzero(np.r_[True, layer_of[1:] != layer_of[:-1]])
-        ends = np.r_[starts[1:], len(layer_of)]
-        for _ in range(MAX_ROUNDS):
-            seq = _local_search(entry, between, seq)
-            better = _choose_slots(entry, between, [int(layer_of[x]) for x in seq], starts, ends)
-            if better is None or better == seq or \
-                    path_cost(entry, between, better) >= path_cost(entry, between, seq) - 1e-9:
-                break
-            seq = better
+        # Several starts when they are cheap: the nearest-neighbour order begun at each of the
+        # few items cheapest to enter first (one start only beyond _MULTI_START_ITEMS items).
+        per_item = np.minimum.reduceat(entry, starts)
+        firsts = [int(j) for j in np.argsort(per_item, kind="stable")
+                  if np.isfinite(per_item[j])]
+        n_starts = max(1, min(MAX_STARTS, _MULTI_START_ITEMS // max(k, 1)))
+        for first in firsts[:n_starts]:
+            seq = _nearest_neighbour(entry, between, layer_of, first)
+            if seq is None:
+                continue
+            seq = _improve(entry, between, seq, layer_of, starts, ends)
+            if best is None or path_cost(entry, between, seq) < path_cost(entry, between, best):
+                best = seq
+    return best
+
+
+def _improve(entry, between, seq, layer_of, starts, ends) -> list[int]:
+    for _ in range(MAX_ROUNDS):
+        seq = _local_search(entry, between, seq, layer_of, starts, ends)
+        better = _choose_slots(entry, between, [int(layer_of[x]) for x in seq], starts, ends)
+        if better is None or better == seq or \
+                path_cost(entry, between, better) >= path_cost(entry, between, seq) - 1e-9:
+            break
+        seq = better
     return seq
 
 
-def _nearest_neighbour(entry, between, layer_of) -> Optional[list[int]]:
+def _nearest_neighbour(entry, between, layer_of, first: Optional[int] = None
+                       ) -> Optional[list[int]]:
     k = int(layer_of[-1]) + 1
     starts = np.flatnonzero(np.r_[True, layer_of[1:] != layer_of[:-1]])
     finite = np.isfinite(between)
@@ -103,7 +126,10 @@ def _nearest_neighbour(entry, between, layer_of) -> Optional[list[int]]:
         pool = eligible if eligible.any() else live  # no safe item: take the nearest anyway
         if not pool.any():
             return None
-        j = int(np.flatnonzero(pool)[np.argmin(per_item[pool])])
+        if first is not None and not seq and pool[first]:
+            j = first
+        else:
+            j = int(np.flatnonzero(pool)[np.argmin(per_item[pool])])
         lo = starts[j]
         hi = starts[j + 1] if j + 1 < k else len(layer_of)
         s = lo + int(np.argmin(value[lo:hi]))
@@ -115,11 +141,11 @@ def _nearest_neighbour(entry, between, layer_of) -> Optional[list[int]]:
     return seq
 
 
-def _local_search(entry, between, seq: list[int]) -> list[int]:
+def _local_search(entry, between, seq: list[int], layer_of, starts, ends) -> list[int]:
     s = np.asarray(seq, dtype=np.int64)
     for _ in range(MAX_PASSES):
         s, moved = _two_opt_pass(entry, between, s)
-        s, moved_or = _or_opt_pass(entry, between, s)
+        s, moved_or = _or_opt_pass(entry, between, s, layer_of, starts, ends)
         if not (moved or moved_or):
             break
     return [int(x) for x in s]
@@ -169,8 +195,9 @@ def _two_opt_pass(entry, between, s: np.ndarray):
     return s, moved
 
 
-def _or_opt_pass(entry, between, s: np.ndarray):
-    """Move stretches of 1.._SEGMENT items elsewhere (either way round) while that helps."""
+def _or_opt_pass(entry, between, s: np.ndarray, layer_of, starts, ends):
+    """Move stretches of 1.._SEGMENT items elsewhere (either way round) while that helps; a
+    single item moves with any of its zones (which also re-chooses a zone in place)."""
     k = len(s)
     moved = False
     tol = _tol(entry, between, s)
@@ -198,7 +225,25 @@ def _or_opt_pass(entry, between, s: np.ndarray):
             broken[0] = entry[rest[0]]
             broken[1:-1] = between[rest[:-1], rest[1:]]
             best_delta, best = -tol, None
-            for rev in ((False, True) if length > 1 else (False,)):
+            if length == 1:
+                j = int(layer_of[seg[0]])
+                cand = np.arange(starts[j], ends[j])
+                into = np.empty((len(cand), len(rest) + 1))
+                into[:, 0] = entry[cand]
+                into[:, 1:] = between[np.ix_(rest, cand)].T
+                out = np.zeros((len(cand), len(rest) + 1))
+                out[:, :-1] = between[np.ix_(cand, rest)]
+                delta = into + out - broken[None, :] - gain
+                delta[cand == seg[0], i] = np.inf  # the same zone back where it was
+                delta[~np.isfinite(delta)] = np.inf
+                c, p = np.unravel_index(int(np.argmin(delta)), delta.shape)
+                if delta[c, p] < best_delta:
+                    s = np.concatenate((rest[:p], [cand[c]], rest[p:]))
+                    moved = True
+                else:
+                    i += 1
+                continue
+            for rev in (False, True):
                 head, tail = (seg[-1], seg[0]) if rev else (seg[0], seg[-1])
                 inner = (inner_b - inner_f) if rev else 0.0
                 if not np.isfinite(inner):
