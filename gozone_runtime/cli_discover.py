@@ -86,6 +86,8 @@ def register(sub) -> None:
     c.add_argument("--min-distance", type=_non_negative, default=30.0, metavar="M",
                    help="drop cycles closer than this to a better one (Hausdorff distance "
                         "of the tracks), metres (default 30)")
+    c.add_argument("--min-capture", type=_non_negative, default=10.0, metavar="M",
+                   help="drop cycles whose capture radius is below this, metres (default 10)")
     c.add_argument("--max-lap-factor", type=_positive, default=0.9, metavar="K",
                    help="keep cycles whose lap factor is below this (default 0.9)")
     c.add_argument("--min-depth", type=_non_negative, default=0.5, metavar="M",
@@ -112,7 +114,7 @@ def register(sub) -> None:
 
 def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, swath=20.0,
              speed=1.0, max_cycles=6, min_side=40.0, min_distance=30.0, max_lap_factor=0.9,
-             min_depth=0.5, map=map) -> dict:
+             min_depth=0.5, min_capture=10.0, map=map) -> dict:
     """The whole discovery on a loaded bathymetry; returns the pieces the command reports.
 
     Returns
@@ -129,7 +131,8 @@ def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, sw
     grid = Grid(bathy)
     options = SearchOptions(isobaths=list(isobaths), heading_lists=heading_lists,
                             lattice=lattice, min_depth=min_depth, max_lap_factor=max_lap_factor,
-                            min_side=min_side, min_distance=min_distance)
+                            min_side=min_side, min_distance=min_distance,
+                            min_capture=min_capture)
     candidates = search(grid, options, map=map)
     region = area if area is not None else navigable_area(grid, min_depth)
     chosen, coverage = choose(candidates, region, swath, max_cycles=max_cycles)
@@ -193,7 +196,7 @@ def cmd_discover(args, out) -> int:
                         lattice=args.lattice, area=area, swath=args.swath, speed=args.speed,
                         max_cycles=args.max_cycles, min_side=args.min_side,
                         min_distance=args.min_distance, max_lap_factor=args.max_lap_factor,
-                        min_depth=args.min_depth, map=mapper)
+                        min_depth=args.min_depth, min_capture=args.min_capture, map=mapper)
 
     if args.scheduler or args.workers:
         from .executor import open_executor_from_args

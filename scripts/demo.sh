@@ -45,4 +45,19 @@ $GZ simulate examples/ty_colo.yaml "$Q" --plot out/ty_colo.png --log out/ty_colo
 say gozone query examples/bay.yaml "\"visit quay_e, cycle ne then reach dock avoiding cycle c\""
 $GZ query examples/bay.yaml "visit quay_e, cycle ne then reach dock avoiding cycle c" | tail -n 4
 
-printf '\nThe simulation plot is %s\n' "$(pwd)/out/ty_colo.png"
+# From a survey to a mission (issue 11): discover stable cycles on the bundled lake survey,
+# cover it, then plan, prove and fly the mission that discovery wrote.
+say gozone discover examples/survey.xyz --isobath 2 3 4 --max-cycles 6 -o out/lake.yaml --plot out/lake_discover.png
+$GZ discover examples/survey.xyz --isobath 2 3 4 --max-cycles 6 -o out/lake.yaml --plot out/lake_discover.png
+
+say gozone query out/lake.yaml "\"survey all\""
+$GZ query out/lake.yaml "survey all" | tail -n 3
+
+say gozone validate out/lake.yaml "\"survey all 2 times\""
+$GZ validate out/lake.yaml "survey all 2 times"
+
+say gozone simulate out/lake.yaml "\"survey all 2 times\"" --plot out/lake.png
+$GZ simulate out/lake.yaml "survey all 2 times" --plot out/lake.png
+
+printf '\nThe simulation plots are %s and %s; the discovery plot is %s\n' \
+    "$(pwd)/out/ty_colo.png" "$(pwd)/out/lake.png" "$(pwd)/out/lake_discover.png"

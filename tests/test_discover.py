@@ -315,3 +315,15 @@ def test_discover_bad_input_is_one_line_exit_2(survey_file, tmp_path):
         code, out, err = _gozone(*argv)
         assert code == 2, (argv, err)
         assert err.startswith("gozone: error: ") and err.count("\n") == 1, err
+
+
+def test_search_on_a_dask_cluster_finds_the_same_cycles(lake):
+    from gozone_runtime.executor import open_executor
+
+    options = SearchOptions(isobaths=[2.0, 3.0], heading_lists=[(0, 225, 90, 225), (0, 90, 225),
+                                                                 (45, 180, 315, 180)])
+    here = search(lake, options)
+    with open_executor(workers=1) as ex:
+        there = search(lake, options, map=ex.map)
+    assert here and [(c.isobath, c.headings, c.bounces.round(6).tolist()) for c in here] == \
+        [(c.isobath, c.headings, c.bounces.round(6).tolist()) for c in there]
