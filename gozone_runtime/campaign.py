@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import re
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from functools import partial
 from typing import Callable, List, Optional, Sequence, Tuple
 
@@ -283,8 +283,8 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> Tup
 
     >>> [round(v, 4) for v in wilson_interval(8, 10)]
     [0.4902, 0.9433]
-    >>> wilson_interval(0, 0)
-    (0.0, 1.0)
+    >>> wilson_interval(0, 0), wilson_interval(0, 5)[0], wilson_interval(5, 5)[1]
+    ((0.0, 1.0), 0.0, 1.0)
     """
     if n <= 0:
         return (0.0, 1.0)
@@ -292,7 +292,10 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> Tup
     z2 = z * z
     centre = (p + z2 / (2 * n)) / (1 + z2 / n)
     half = z / (1 + z2 / n) * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    # at k = 0 and k = n the bounds are 0 and 1 exactly (not by rounding)
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)
+    hi = 1.0 if successes == n else min(1.0, centre + half)
+    return (lo, hi)
 
 
 _QUANTILES = (("min", 0.0), ("p05", 0.05), ("p25", 0.25), ("median", 0.5), ("p75", 0.75),

@@ -34,7 +34,8 @@ def plot_campaign(path, mission, setup, rows: Sequence[dict], summary: dict) -> 
     filled = setup.bathymetry.draw(ax, highlight=_isobaths(setup.net))
     fig.colorbar(filled, ax=ax, shrink=0.6, label="depth (m)")
     failed = [r for r in rows if r["status"] != "done"]
-    colours = {"aborted": "darkorange", "grounded": "black", "timeout": "tab:purple"}  # red: isobaths
+    # red is left to the isobaths
+    colours = {"aborted": "darkorange", "grounded": "black", "timeout": "tab:purple"}
     for r in failed[:MAX_TRACKS]:
         _, report = fly(setup, {k: r[k] for k in r if k not in _OUTCOME},
                         keep_trajectory=True)

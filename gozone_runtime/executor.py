@@ -17,8 +17,8 @@ worker imports this project at this project's version: a worker that cannot give
 
 :meth:`Executor.map` ships ``fn`` once to every worker (``fn`` may be a
 :func:`functools.partial` carrying large arguments: a mission net, a bathymetry), splits the
-items into batches (a few per worker, so that the scheduling overhead stays small next to the
-work) and returns the results in input order. A worker lost mid-map costs its batch a retry on
+items into batches (about ten per worker, so that the scheduling overhead stays small next to
+the work) and returns the results in input order. A worker lost mid-map costs its batch a retry on
 another worker, not the map: Dask reschedules the batches a dead worker held (up to
 ``distributed.scheduler.allowed-failures`` times for one batch). An exception raised by ``fn``
 is re-raised by ``map``, as it is.
@@ -36,7 +36,6 @@ import argparse
 import logging
 import math
 import os
-import sys
 import warnings
 from contextlib import contextmanager
 from typing import Callable, Iterator, List, Optional, Sequence
@@ -73,14 +72,15 @@ def _run_batch(fn: Callable, batch: Sequence) -> list:
     return [fn(item) for item in batch]
 
 
-def batches(n: int, workers: int, per_worker: int = 4, largest: int = 250) -> List[range]:
+def batches(n: int, workers: int, per_worker: int = 10, largest: int = 100) -> List[range]:
     """Split ``range(n)`` into contiguous batches, about ``per_worker`` per worker (so that
-    a slow or lost batch leaves the others busy) and at most ``largest`` items each.
+    a slow or lost batch leaves the others busy, and the last batches end together) and at
+    most ``largest`` items each.
 
     >>> [len(b) for b in batches(10, 2)]
-    [2, 2, 2, 2, 2]
-    >>> [len(b) for b in batches(1000, 2)]
-    [125, 125, 125, 125, 125, 125, 125, 125]
+    [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]
+    >>> [len(b) for b in batches(1000, 2)][:3], len(batches(1000, 2))
+    ([50, 50, 50], 20)
     >>> batches(0, 4)
     []
     """
