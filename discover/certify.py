@@ -978,23 +978,55 @@ def _search(iv: _Intervals, cert: Certificate, grid: BottomGrid, model: CycleMod
     while r <= rho_max:
         radii.append(r)
         r *= 2.0
+    # the certified radii form (about) an interval: start near a cell, walk up while it
+    # holds, else walk down to the first that holds
+    first = min(range(len(radii)), key=lambda k: abs(math.log(radii[k] / grid.cell)))
     best, best_fail, fail_after = None, None, None
-    for rho in radii:  # small to large: the certified radii form (about) an interval
-        ok, result = _try(iv, rho)
-        if ok:
-            best = (rho, result)
-        else:
-            if best is not None:
-                fail_after = rho
+    tried = {}
+
+    def attempt(k):
+        if k not in tried:
+            tried[k] = _try(iv, radii[k])
+        return tried[k]
+
+    ok, result = attempt(first)
+    if ok:
+        best = (radii[first], result)
+        for k in range(first + 1, len(radii)):
+            ok, result = attempt(k)
+            if not ok:
+                fail_after = radii[k]
                 break
-            if best_fail is None or _DEPTH[result.check] > _DEPTH[best_fail.check]:
+            best = (radii[k], result)
+    else:
+        best_fail = result
+        for k in range(first - 1, -1, -1):
+            ok, result = attempt(k)
+            if ok:
+                best, fail_after = (radii[k], result), radii[k + 1]
+                break
+            if _DEPTH[result.check] > _DEPTH[best_fail.check]:
                 best_fail = result
+        if best is None:  # nothing small holds: larger regions may (large errors)
+            for k in range(first + 1, len(radii)):
+                ok, result = attempt(k)
+                if ok:
+                    best = (radii[k], result)
+                    for k2 in range(k + 1, len(radii)):
+                        ok, result = attempt(k2)
+                        if not ok:
+                            fail_after = radii[k2]
+                            break
+                        best = (radii[k2], result)
+                    break
+                if _DEPTH[result.check] > _DEPTH[best_fail.check]:
+                    best_fail = result
     if best is None:
         cert.failed, cert.reason = best_fail.check, best_fail.reason
         return cert
     if fail_after is not None:  # a few bisections between the last success and the failure
         lo, hi = best[0], fail_after
-        for _ in range(3):
+        for _ in range(2):
             mid = math.sqrt(lo * hi)
             ok, result = _try(iv, mid)
             if ok:
@@ -1034,17 +1066,19 @@ def _try(iv: _Intervals, rho: float):
     I = iv.I
     W = I(-rho, rho)
     a = iv.section_reach(rho)
+    last = None
     for _ in range(4):
         try:
             dg, _, sig = iv.check(W, a)
             return True, (dg, a)
         except _Fail as fail:
+            last = fail
             if (fail.check == NOT_INSIDE and "off the part" in fail.reason) or \
                     (fail.check == NO_BOUNCE and "leaves the neighbourhood" in fail.reason):
                 a *= 2.0
                 continue
             return False, fail
-    return False, fail
+    return False, last
 
 
 def _capture(iv: _Intervals, model: CycleModel, points, rho: float, a: float) -> float:

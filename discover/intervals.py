@@ -7,7 +7,7 @@ the range of that interpolant and of its two partial derivatives. For a box that
 most 9 cells the range is exact (plain floats): a bilinear function attains its extremes over a rectangle at
 the rectangle's corners, and its partial derivatives are linear in the other coordinate, so
 evaluating the corners of the box's part in every cell it touches is exact. For larger boxes it is
-exact up to 400 cells (the same corners, with numpy); beyond, it is the range of the node values and cell slopes of the cells it touches (looser, but valid:
+exact up to 100 cells (the same corners, with numpy); beyond, it is the range of the node values and cell slopes of the cells it touches (looser, but valid:
 the interpolant is a convex combination of a cell's nodes). The ranges are then widened outward by far more than the few ulps the
 floating-point evaluation can be off (``_SLACK``), so they enclose the true values.
 
@@ -36,7 +36,7 @@ import numpy as np
 
 __all__ = ["BottomGrid", "BoxEnclosure"]
 
-_EXACT_CELLS = 400  # boxes of at most this many cells get the exact range
+_EXACT_CELLS = 100  # boxes of at most this many cells get the exact range
 _SLACK = 1e-9  # outward widening: of a box in cell units, of a value relative to its scale
 
 
@@ -211,29 +211,21 @@ class BottomGrid:
                             (hlo / self.dy - gpad, hhi / self.dy + gpad))
 
     def _box_exact(self, fx_lo, fx_hi, fy_lo, fy_hi, i0, i1, j0, j1, pad, gpad):
-        ii = np.arange(i0, i1 + 1)
-        jj = np.arange(j0, j1 + 1)[:, None]
-        ta = np.clip(fx_lo - ii, 0.0, 1.0)  # the box's part of each cell, in cell units
-        tb = np.clip(fx_hi - ii, 0.0, 1.0)
-        ua = np.clip(fy_lo - jj, 0.0, 1.0)
-        ub = np.clip(fy_hi - jj, 0.0, 1.0)
+        ii = np.arange(i0, i1 + 1, dtype=float)
+        jj = np.arange(j0, j1 + 1, dtype=float)
+        # the box's part of each cell, in cell units: tx in [ta, tb], ty in [ua, ub]
+        t = np.minimum(np.maximum(np.stack([fx_lo - ii, fx_hi - ii]), 0.0), 1.0)[:, None, :]
+        v = np.minimum(np.maximum(np.stack([fy_lo - jj, fy_hi - jj]), 0.0), 1.0)[:, :, None]
         z = self.z
         z00 = z[j0:j1 + 1, i0:i1 + 1]
-        z10 = z[j0:j1 + 1, i0 + 1:i1 + 2]
-        z01 = z[j0 + 1:j1 + 2, i0:i1 + 1]
-        z11 = z[j0 + 1:j1 + 2, i0 + 1:i1 + 2]
-        ex, ey, exy = z10 - z00, z01 - z00, z11 - z10 - z01 + z00
-        lo, hi = math.inf, -math.inf
-        for tx in (ta, tb):
-            for ty in (ua, ub):
-                v = z00 + ex * tx + ey * ty + exy * (tx * ty)
-                lo, hi = min(lo, float(v.min())), max(hi, float(v.max()))
-        # d/dtx = ex + exy ty, d/dty = ey + exy tx: extremes at the part's edges
-        gxa, gxb = ex + exy * ua, ex + exy * ub
-        gya, gyb = ey + exy * ta, ey + exy * tb
+        ex = z[j0:j1 + 1, i0 + 1:i1 + 2] - z00
+        ey = z[j0 + 1:j1 + 2, i0:i1 + 1] - z00
+        exy = z[j0 + 1:j1 + 2, i0 + 1:i1 + 2] - z00 - ex - ey
+        # the four corners of each part: (tx, ty) in {ta, tb} x {ua, ub}
+        corners = z00 + ex * t[:, None] + ey * v[None] + exy * (t[:, None] * v[None])
+        gx = ex + exy * v  # d/dtx is linear in ty, d/dty in tx: extremes at the part's edges
+        gy = ey + exy * t
         return BoxEnclosure(
-            (lo - pad, hi + pad),
-            (min(float(gxa.min()), float(gxb.min())) / self.dx - gpad,
-             max(float(gxa.max()), float(gxb.max())) / self.dx + gpad),
-            (min(float(gya.min()), float(gyb.min())) / self.dy - gpad,
-             max(float(gya.max()), float(gyb.max())) / self.dy + gpad))
+            (float(corners.min()) - pad, float(corners.max()) + pad),
+            (float(gx.min()) / self.dx - gpad, float(gx.max()) / self.dx + gpad),
+            (float(gy.min()) / self.dy - gpad, float(gy.max()) / self.dy + gpad))

@@ -275,14 +275,24 @@ def test_grid_edge_is_not_an_isobath(triangle):
 
 # --- the command line --------------------------------------------------------------------
 
+def write_geotiff(path, bathy):
+    """The grid as a north-up GeoTIFF of depths (pixel centres on the nodes)."""
+    rasterio = pytest.importorskip("rasterio")
+    from affine import Affine
+
+    dx, dy = bathy.resolution
+    transform = Affine(dx, 0.0, bathy.x[0] - dx / 2, 0.0, -dy, bathy.y[-1] + dy / 2)
+    with rasterio.open(path, "w", driver="GTiff", height=len(bathy.y), width=len(bathy.x),
+                       count=1, dtype="float64", transform=transform) as f:
+        f.write(np.asarray(bathy.depths)[::-1], 1)
+        f.set_band_description(1, "depth")
+
+
 @pytest.fixture()
 def mission_file(tmp_path, parabola_bottom):
-    pts = np.column_stack([np.meshgrid(parabola_bottom.x, parabola_bottom.y)[0].ravel(),
-                           np.meshgrid(parabola_bottom.x, parabola_bottom.y)[1].ravel(),
-                           parabola_bottom.depths.ravel()])
-    np.savetxt(tmp_path / "tri_bathy.xyz", pts, fmt="%.6f")
+    write_geotiff(tmp_path / "tri_bathy.tif", parabola_bottom)
     text = TRIANGLE.replace("detection:", "# the triangle of test_certify\n"
-                            "bathymetry: tri_bathy.xyz   # a gridded parabola\ndetection:")
+                            "bathymetry: tri_bathy.tif   # a gridded parabola\ndetection:")
     path = tmp_path / "tri.yaml"
     path.write_text(text + "# a trailing comment\n")
     return path
@@ -310,7 +320,7 @@ def test_cli_certifies_and_writes_stability(mission_file, tmp_path, capsys):
     kept = [line for line in original.splitlines() if not line.startswith("bathymetry:")]
     assert all(line in written.splitlines() for line in kept)
     m = load_mission(target)
-    assert os.path.samefile(m.bathymetry, tmp_path / "tri_bathy.xyz")
+    assert os.path.samefile(m.bathymetry, tmp_path / "tri_bathy.tif")
     s = m.stability["tri"]
     assert s.certified and s.lap_factor == pytest.approx(hi) and \
         s.capture_radius == pytest.approx(c["capture_radius"])
@@ -325,12 +335,9 @@ def test_cli_certifies_and_writes_stability(mission_file, tmp_path, capsys):
 
 
 def test_cli_neutral_exit_1(tmp_path, capsys):
-    bottom = Bathymetry.from_function(bowl, (-60, -60, 60, 60), 2.0)
-    gx, gy = np.meshgrid(bottom.x, bottom.y)
-    np.savetxt(tmp_path / "bowl.xyz", np.column_stack([gx.ravel(), gy.ravel(),
-                                                      bottom.depths.ravel()]), fmt="%.6f")
+    write_geotiff(tmp_path / "bowl.tif", Bathymetry.from_function(bowl, (-60, -60, 60, 60), 2.0))
     path = tmp_path / "chord.yaml"
-    path.write_text(OPPOSITE + "bathymetry: bowl.xyz\n")
+    path.write_text(OPPOSITE + "bathymetry: bowl.tif\n")
     code = main(["certify", str(path), "--json"])
     doc = json.loads(capsys.readouterr().out)
     assert code == 1 and doc["status"] == "not_certified"
@@ -342,6 +349,7 @@ def test_cli_neutral_exit_1(tmp_path, capsys):
     (["certify", "MISSION", "--depth-error", "-1"], "expected a number >= 0"),
     (["certify", "MISSION", "--heading-error", "90"], "below 45"),
     (["certify", "MISSION", "--bathymetry", "missing.xyz"], "missing.xyz"),
+    (["certify", "MISSION", "tri", "tri"], "given twice"),
     (["certify", "missing.yaml"], "missing.yaml"),
 ])
 def test_cli_bad_input_exit_2(mission_file, argv, needle, capsys):
