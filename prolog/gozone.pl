@@ -65,6 +65,11 @@ travel(From, To, Heading, Until, Cost) :-
 %   Path is a list of zones [From, ..., To] without repetition, each joined to the next by a
 %   travel/5 move; Cost is the sum of their costs. Enumerates every such path on
 %   backtracking (exponentially many: use shortest/4 to find the best one).
+%
+%   One answer per sequence of moves, not per zone list: where two moves join the same
+%   two zones (a leg and a transition, or two transitions), the same Path comes once per
+%   move, each with its own Cost. For the zone lists alone, ask
+%   `distinct(Path, path(From, To, Path, _))`.
 
 path(From, To, Path, Cost) :-
     zone_ix(_, From, _, _),

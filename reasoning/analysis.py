@@ -60,28 +60,25 @@ class Reachability:
 
     def warnings(self, mission: Mission) -> list[str]:
         """The findings as ``line N: ...`` warnings, in the style of the loader's."""
-        out = []
-        for cid in self.unreachable_cycles[:_LISTED]:
-            out.append(f"line {mission.cycles[cid].line}: cycle {cid} cannot be reached from "
-                       f"the start {mission.start}")
-        if len(self.unreachable_cycles) > _LISTED:
-            out.append(f"and {len(self.unreachable_cycles) - _LISTED} more cycles cannot be "
-                       f"reached from the start {mission.start}")
-        for zid in self.unreachable_zones[:_LISTED]:
-            out.append(f"line {mission.zones[zid].line}: zone {zid} cannot be reached from "
-                       f"the start {mission.start}")
-        if len(self.unreachable_zones) > _LISTED:
-            out.append(f"and {len(self.unreachable_zones) - _LISTED} more zones cannot be "
-                       f"reached from the start {mission.start}")
-        for zid in self.dead_ends[:_LISTED]:
-            out.append(f"line {mission.zones[zid].line}: zone {zid} is a dead end: no leg or "
-                       "transition leaves it")
-        if len(self.dead_ends) > _LISTED:
-            out.append(f"and {len(self.dead_ends) - _LISTED} more dead ends")
+        out: list[str] = []
+        away = f"cannot be reached from the start {mission.start}"
+        _listed(out, self.unreachable_cycles, lambda c: mission.cycles[c].line,
+                f"cycle {{}} {away}", f"more cycles {away}")
+        _listed(out, self.unreachable_zones, lambda z: mission.zones[z].line,
+                f"zone {{}} {away}", f"more zones {away}")
+        _listed(out, self.dead_ends, lambda z: mission.zones[z].line,
+                "zone {} is a dead end: no leg or transition leaves it", "more dead ends")
         if not self.start_returns:
             out.append(f"line {mission.zones[mission.start].line}: the start "
                        f"{mission.start} cannot be reached again once left")
         return out
+
+
+def _listed(out: list, names: list, line_of, one: str, more: str) -> None:
+    for name in names[:_LISTED]:
+        out.append(f"line {line_of(name)}: " + one.format(name))
+    if len(names) > _LISTED:
+        out.append(f"and {len(names) - _LISTED} {more}")
 
 
 def analyse(mission: Mission) -> Reachability:

@@ -127,8 +127,13 @@ def mission_facts(mission: Mission) -> list[tuple[str, list[tuple]]]:
 def rules_text(module: str) -> str:
     """The module header (named ``module``), declarations and rules, without facts."""
     sections = _rule_sections()
-    header = sections["header"].replace(":- module(gozone,", f":- module({quote_atom(module)},", 1)
-    return "\n".join([header, sections["declarations"], sections["rules"]])
+    return "\n".join([_header(module), sections["declarations"], sections["rules"]])
+
+
+def _header(module: str) -> str:
+    """gozone.pl's module header, naming ``module`` instead of ``gozone``."""
+    return _rule_sections()["header"].replace(":- module(gozone,",
+                                              f":- module({quote_atom(module)},", 1)
 
 
 def _comment_safe(text: str) -> str:
@@ -170,7 +175,7 @@ def compile_mission(mission: Mission, module: Optional[str] = None) -> str:
     """
     sections = _rule_sections()
     module = module or f"gozone_{mission.name}"
-    header = sections["header"].replace(":- module(gozone,", f":- module({quote_atom(module)},", 1)
+    header = _header(module)
     out: list[str] = [
         f"%   Mission {mission.name}, compiled by `gozone compile` from "
         f"{_comment_safe(Path(mission.path).name)}.",

@@ -12,7 +12,7 @@ Examples
 >>> from reasoning.loader import load_mission
 >>> kb = PrologMission(load_mission("examples/ty_colo.yaml"))  # doctest: +SKIP
 >>> kb.route("a1", ["c2"])                                      # doctest: +SKIP
-(['a1', 'b1', 'c1', 'b2', 'c2'], [0, 1, 8, 5], 257.5)
+(['a1', 'b1', 'c1', 'b2', 'c2'], [0, 1, 8, 5], 216.6114548034008)
 """
 
 from __future__ import annotations

@@ -222,11 +222,8 @@ class Mission:
         legs = tuple(leg for c in self.cycles.values() for leg in c.legs)
         return legs + self.transitions
 
-    def steps_between(self, source: str, target: str) -> list[Step]:
-        return [s for s in self.steps if s.source == source and s.target == target]
-
     def leg(self, source: str, target: str) -> Optional[Step]:
-        """The leg from ``source`` to ``target``, if there is one."""
+        """The leg from ``source`` to ``target``, if there is one (discover/certify.py)."""
         cycle = self.zones[source].cycle if source in self.zones else None
         if cycle is None:
             return None

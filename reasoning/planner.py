@@ -180,21 +180,12 @@ class Reasoner:
     # --- resolution ---------------------------------------------------------------------
     def _zone(self, item: Item) -> str:
         m = self.mission
-        if item.name not in m.zones:
-            hint = did_you_mean(item.name, m.zones)
-            if not hint and item.name in m.cycles:
-                hint = f" ({item.name} is a cycle: write 'cycle {item.name}')"
-            raise QueryError(f"unknown zone '{item.name}'{hint}", item.column)
-        return item.name
+        return _known(item, m.zones, "zone", m.cycles,
+                      f" ({item.name} is a cycle: write 'cycle {item.name}')")
 
     def _cycle(self, item: Item) -> str:
         m = self.mission
-        if item.name not in m.cycles:
-            hint = did_you_mean(item.name, m.cycles)
-            if not hint and item.name in m.zones:
-                hint = f" ({item.name} is a zone)"
-            raise QueryError(f"unknown cycle '{item.name}'{hint}", item.column)
-        return item.name
+        return _known(item, m.cycles, "cycle", m.zones, f" ({item.name} is a zone)")
 
     def _item_zones(self, item: Item, avoid: set[str], verb: str) -> tuple[str, ...]:
         if item.kind == "zone":
@@ -305,6 +296,16 @@ class Reasoner:
                     for leg in lap:
                         out.append(_plan_step(leg, layer.goal, k))
         return out
+
+
+def _known(item: Item, table, what: str, others, other_hint: str) -> str:
+    """``item``'s name when ``table`` holds it; else a QueryError with a hint."""
+    if item.name not in table:
+        hint = did_you_mean(item.name, table)
+        if not hint and item.name in others:
+            hint = other_hint
+        raise QueryError(f"unknown {what} '{item.name}'{hint}", item.column)
+    return item.name
 
 
 def _plan_step(step, goal: int, lap: Optional[int]) -> PlanStep:
