@@ -20,7 +20,8 @@ With ``age=True`` an extra variable counts the time since the start (it never fi
 shifted like a persistent transition), so each class also carries the exact range of dates at
 which its firing sequence can end: that is how the mission's duration bounds are computed.
 
-Bounds are kept exact as :class:`fractions.Fraction` (a float bound is converted exactly).
+Bounds are kept exact: every bound (a float is converted exactly) becomes an integer of one
+time unit, ``1 / TimeNet.scale`` s, so the domains are integer matrices.
 
 >>> net = TimeNet(["p", "q", "r"], (1, 0, 0), [
 ...     ("arrive", {0: 1}, {1: 1}, 5, 10), ("timeout", {0: 1}, {2: 1}, 20, 20)])
@@ -49,8 +50,8 @@ class TimeTransition:
     id: str
     pre: tuple  # ((place index, weight), ...)
     post: tuple
-    lo: Fraction
-    hi: object  # Fraction or INF
+    lo: int  # in the net's time unit (1 / TimeNet.scale s)
+    hi: object  # int or INF
 
 
 class TimeNet:
@@ -61,14 +62,39 @@ class TimeNet:
     def __init__(self, places, initial, transitions):
         self.places = list(places)
         self.initial = tuple(int(x) for x in initial)
-        self.transitions = []
+        raw = []
         for tid, pre, post, lo, hi in transitions:
             lo = Fraction(lo)
             hi = INF if hi is None or (isinstance(hi, float) and math.isinf(hi)) else Fraction(hi)
             if lo < 0 or (hi is not INF and hi < lo):
                 raise ValueError(f"transition {tid}: interval [{lo}, {hi}] is empty or negative")
-            self.transitions.append(TimeTransition(tid, tuple(sorted(pre.items())),
-                                                   tuple(sorted(post.items())), lo, hi))
+            raw.append((tid, pre, post, lo, hi))
+        # One time unit that makes every bound an integer: the domains are then exact ints.
+        self.scale = 1
+        for _, _, _, lo, hi in raw:
+            for b in (lo, hi):
+                if b is not INF:
+                    self.scale = math.lcm(self.scale, b.denominator)
+        self.transitions = [TimeTransition(tid, tuple(sorted(pre.items())),
+                                           tuple(sorted(post.items())),
+                                           int(lo * self.scale),
+                                           INF if hi is INF else int(hi * self.scale))
+                            for tid, pre, post, lo, hi in raw]
+
+    def enabled_set(self, marking, allowed, data) -> tuple:
+        """The enabled transitions (that ``allowed`` lets fire), in index order: only those
+        consuming from a marked place are looked at."""
+        if not hasattr(self, "_consumers"):
+            self._consumers = [[] for _ in self.places]
+            for k, tr in enumerate(self.transitions):
+                for p, _ in tr.pre:
+                    self._consumers[p].append(k)
+            self._free = [k for k, tr in enumerate(self.transitions) if not tr.pre]
+        cand = set(self._free)
+        for p, n in enumerate(marking):
+            if n:
+                cand.update(self._consumers[p])
+        return tuple(t for t in sorted(cand) if self.enabled(marking, t) and allowed(t, data))
 
     def enabled(self, marking, t: int) -> bool:
         return all(marking[p] >= w for p, w in self.transitions[t].pre)
@@ -117,7 +143,7 @@ class ClassGraph:
     def dates(self, k: int) -> tuple:
         """Earliest and latest date of class ``k`` (``age=True`` only)."""
         dbm = self.classes[k][3]
-        return -dbm[-1][0], dbm[0][-1]
+        return _back(self.net, -dbm[-1][0]), _back(self.net, dbm[0][-1])
 
 
 def _close(d: list) -> bool:
@@ -143,12 +169,12 @@ def _initial(net: TimeNet, en: tuple, age: bool) -> tuple:
     n = len(en) + (1 if age else 0)
     d = [[INF] * (n + 1) for _ in range(n + 1)]
     for i in range(n + 1):
-        d[i][i] = Fraction(0)
+        d[i][i] = 0
     for k, t in enumerate(en, 1):
         tr = net.transitions[t]
         d[k][0], d[0][k] = tr.hi, -tr.lo
     if age:
-        d[n][0], d[0][n] = Fraction(0), Fraction(0)
+        d[n][0], d[0][n] = 0, 0
     _close(d)
     return tuple(tuple(r) for r in d)
 
@@ -162,7 +188,7 @@ def _successor(net: TimeNet, marking, en: tuple, dbm, f: int, new_marking, new_e
     row = d[k]
     for j in range(1, n + 1):  # theta_f <= theta_j for every enabled j
         if row[j] > 0:
-            row[j] = Fraction(0)
+            row[j] = 0
     if not _close(d):
         return None
     between = list(marking)
@@ -176,7 +202,7 @@ def _successor(net: TimeNet, marking, en: tuple, dbm, f: int, new_marking, new_e
         keep.append((size, n + 1))
     nd = [[INF] * (size + 1) for _ in range(size + 1)]
     for i in range(size + 1):
-        nd[i][i] = Fraction(0)
+        nd[i][i] = 0
     for x, i in keep:
         nd[x][0] = d[i][k]
         nd[0][x] = d[k][i]
@@ -217,10 +243,9 @@ def explore_classes(net: TimeNet, *, max_states: Optional[int] = None, age: bool
     update = update or (lambda t, d: d)
     terminal = terminal or (lambda m: False)
     g = ClassGraph(net, age=age)
-    T = range(len(net.transitions))
 
     def enabled_of(m, dat):
-        return tuple(t for t in T if net.enabled(m, t) and allowed(t, dat))
+        return net.enabled_set(m, allowed, dat)
 
     m0 = net.initial
     en0 = enabled_of(m0, data)
@@ -286,10 +311,9 @@ def earliest_latest(net: TimeNet, goal: Callable[[tuple], bool], coreach: set, c
     terminal = kw.pop("terminal", None)
     allowed = kw.get("allowed") or (lambda t, d: True)
     update = kw.get("update") or (lambda t, d: d)
-    T = range(len(net.transitions))
 
     def enabled_of(m, dat):
-        return tuple(t for t in T if net.enabled(m, t) and allowed(t, dat))
+        return net.enabled_set(m, allowed, dat)
 
     m0, dat0 = net.initial, kw.get("data")
     en0 = enabled_of(m0, dat0)
@@ -307,7 +331,7 @@ def earliest_latest(net: TimeNet, goal: Callable[[tuple], bool], coreach: set, c
             lo = min(lo, early)
             hi = max(hi, dbm[0][-1])
             if cyclic:
-                return lo, INF
+                return _back(net, lo), INF
             continue
         if terminal is not None and terminal(m):
             continue
@@ -328,7 +352,12 @@ def earliest_latest(net: TimeNet, goal: Callable[[tuple], bool], coreach: set, c
             counter += 1
     if lo == INF:
         return None
-    return lo, hi
+    return _back(net, lo), _back(net, hi)
+
+
+def _back(net: TimeNet, x):
+    """A date in seconds (a Fraction; inf stays inf)."""
+    return x if x == INF or x == -INF else Fraction(x, net.scale)
 
 
 def goal_dates(net: TimeNet, goal: Callable[[tuple], bool], graph: Optional[ClassGraph] = None,

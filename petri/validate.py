@@ -252,10 +252,12 @@ def validate_mission(net: MissionNet, max_states: Optional[int] = None, **limits
 
     # unset durations: a guard waiting on a duration no firing has measured
     reported: set[str] = set()
+    waiting = [(x, t) for x, t in enumerate(trs)
+               if isinstance(t.guard, AfterMeasured) and t.guard.default is None]
     for k, (m, data, en, _) in enumerate(g.classes):
-        for x, t in enumerate(trs):
+        for x, t in waiting:
             g_ = t.guard
-            if (isinstance(g_, AfterMeasured) and g_.default is None and x not in en
+            if (x not in en
                     and g_.variable not in data and x not in reported and tnet.enabled(m, x)):
                 reported.add(x)
                 defects.append(Defect(
@@ -294,8 +296,8 @@ def validate_mission(net: MissionNet, max_states: Optional[int] = None, **limits
     goal = True if goal_classes else (False if complete else None)
     if goal is False:
         defects.append(Defect("goal_unreachable", "no run of the net reaches done"))
-    forbidden = sorted({places[i] for m, *_ in g.classes for i, n in enumerate(m)
-                        if n and places[i] in net.forbidden})
+    banned = [at[p] for p in net.forbidden if p in at]
+    forbidden = sorted({places[i] for m, *_ in g.classes for i in banned if m[i]})
     for p in forbidden[:1]:
         first = next(k for k, c in enumerate(g.classes) if c[0][at[p]])
         defects.append(Defect("forbidden_reachable",
