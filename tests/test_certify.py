@@ -100,6 +100,9 @@ def independent_lap(bathy, start, legs, bias=0.0, offset=0.0):
     read ``offset`` metres shallower), ``bias`` turns every heading."""
     p = np.asarray(start, dtype=float)
     for heading, depth, going in legs:
+        if depth is None:  # an elapsed leg: ``going`` is its length (speed 1 m/s)
+            p = p + going * _unit(heading + bias)
+            continue
         hit = bathy.first_crossing(p[0], p[1], heading + bias, depth - offset, going,
                                    max_distance=200.0, step=0.05)
         assert hit is not None
@@ -212,6 +215,43 @@ def test_exact_certificate_is_tight(triangle, parabola_bottom):
     lo, hi = cert.derivative
     assert cert.certified and lo - 1e-6 <= fd <= hi + 1e-6
     assert hi - lo < 1e-3  # no errors: the enclosure is narrow
+
+
+def separable(e, n):
+    """depth = G(east) + H(north), G concave, H convex: an L cycle of two crossings and two
+    timed legs contracts (the report's L on a lake shore)."""
+    return 1 + 0.03 * e - 0.0002 * e * e + 0.02 * n + 0.0003 * n * n
+
+
+ELL = """\
+gozone: 1
+name: ell
+speed: 1.0
+detection: {hysteresis: 0.05, confirm: 1}
+zones: {a: [9.5, 10], b: [39.5, 10], c: [39.5, 40], d: [39.5, 10]}
+cycles:
+  ell:
+    - {from: a, to: b, heading: 90, until: {elapsed: 30}}
+    - {from: b, to: c, heading: 0, until: {crosses: 3.0, going: deeper}}
+    - {from: c, to: d, heading: 180, until: {elapsed_as: [b, c]}}
+    - {from: d, to: a, heading: 270, until: {crosses: 1.5, going: shallower}}
+"""
+# as the certificate reads it: the elapsed_as leg lasts the b -> c leg's cost, 30 m at 1 m/s
+ELL_LEGS = [(90, None, 30.0), (0, 3.0, "deeper"), (180, None, 30.0), (270, 1.5, "shallower")]
+
+
+def test_l_cycle_with_timed_legs_brackets_finite_differences():
+    bottom = Bathymetry.from_function(separable, (-20, -20, 80, 80), 1.0)
+    cert = certify_cycle(parse_mission(ELL, "ell.yaml"), "ell", bottom, 0.5, 0.01)
+    assert cert.certified, cert.reason
+    lo, hi = cert.derivative
+    assert 0 < lo <= hi < 1
+    for bias, offset in ((0.0, 0.0), (0.5, 0.01), (-0.4, 0.006)):
+        fd, fixed = independent_factor(bottom, ELL_LEGS, (9.5, 10.0), bias, offset)
+        assert lo - 1e-6 <= fd <= hi + 1e-6, (bias, offset, fd, (lo, hi))
+    # the independent fixed point is the certificate's bounce (nominal bottom)
+    _, fixed = independent_factor(bottom, ELL_LEGS, (9.5, 10.0))
+    assert np.hypot(*(fixed - np.array(cert.bounces["a"]))) < 1e-3
 
 
 def test_starts_within_the_capture_radius_converge(certified, parabola_bottom):
