@@ -17,8 +17,8 @@ Examples
 >>> from discover.cycles import Cycle
 >>> c = Cycle(3.0, (90.0, 0.0, 270.0, 180.0),
 ...           np.array([[0, 0], [100, 0], [100, 100], [0, 100]]), (1, 1, 1, 1), 0.5, id="c1")
->>> round(footprint(c, 20.0).area)
-8000
+>>> round(footprint(c, 20.0).area)  # a band 20 m wide along 400 m, outer corners rounded
+7914
 """
 
 from __future__ import annotations

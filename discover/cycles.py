@@ -177,7 +177,8 @@ def fixed_points(iso: Isobath, headings: Sequence[float], *, spacing: Optional[f
     headings : sequence of float
         The heading list, nautical degrees.
     spacing : float, optional
-        Metres of arc between starts; the grid's cell by default.
+        Metres of arc between starts; by default the grid's cell, or more on a long isobath
+        (at most about 6000 starts).
     max_lap_factor : float
         Keep fixed points with ``|G'|`` below this (1: every attracting one).
     continuity : float
@@ -189,7 +190,7 @@ def fixed_points(iso: Isobath, headings: Sequence[float], *, spacing: Optional[f
     list of Cycle
         With ``capture_radius`` not yet measured (NaN).
     """
-    spacing = float(spacing or iso.grid.cell)
+    spacing = float(spacing or max(iso.grid.cell, iso.total_length / 6000.0))
     s, comp, pairs = _starts(iso, spacing)
     if not len(s):
         return []

@@ -33,15 +33,13 @@ def plot_discovery(path, bathymetry, found: dict, isobaths, swath: float) -> Non
     shade = ax.pcolormesh(grid.x, grid.y, np.ma.masked_less_equal(z, 0.0), cmap="Blues",
                           vmin=lo, vmax=hi, shading="auto")
     land = np.ma.masked_where(~(np.isfinite(grid.z) & (grid.z <= 0)), np.ones_like(grid.z))
-    ax.pcolormesh(grid.x, grid.y, land, cmap="Oranges", vmin=0, vmax=3, shading="auto")
+    ax.pcolormesh(grid.x, grid.y, land, cmap="copper_r", vmin=0, vmax=4, shading="auto")
     fig.colorbar(shade, ax=ax, label="depth (m)")
     levels = sorted(float(d) for d in isobaths)
-    finite = np.where(np.isfinite(grid.z), grid.z, -1.0)
     if levels:
         cs = ax.contour(grid.x, grid.y, np.ma.masked_invalid(grid.z), levels=levels,
                         colors="#b2182b", linewidths=1.0)
         ax.clabel(cs, fmt=lambda v: f"{v:g} m", fontsize=7)
-    del finite
     region = found.get("area")
     if region is not None and not region.is_empty:
         geoms = getattr(region, "geoms", [region])
@@ -57,12 +55,13 @@ def plot_discovery(path, bathymetry, found: dict, isobaths, swath: float) -> Non
         for g in getattr(fp, "geoms", [fp]):
             if g.geom_type == "Polygon":
                 xs, ys = g.exterior.xy
-                ax.fill(xs, ys, color=col, alpha=0.15, linewidth=0)
+                ax.fill(xs, ys, color=col, alpha=0.22, linewidth=0)
+                ax.plot(xs, ys, color=col, linewidth=0.4, alpha=0.8)
         tr = c.track
         ax.plot(tr[:, 0], tr[:, 1], "-", color=col, linewidth=1.8,
                 label=f"{c.id}: {c.isobath:g} m, k={c.lap_factor:.2f}, r={c.capture_radius:.0f} m")
         for arc in c.capture_arcs:
-            ax.plot(arc[:, 0], arc[:, 1], "-", color=col, linewidth=5, alpha=0.6,
+            ax.plot(arc[:, 0], arc[:, 1], "-", color=col, linewidth=4, alpha=0.45,
                     solid_capstyle="round")
         for j, (e, n) in enumerate(c.bounces):
             ax.plot(e, n, "o", color=col, markersize=4)
@@ -77,7 +76,7 @@ def plot_discovery(path, bathymetry, found: dict, isobaths, swath: float) -> Non
             continue
         e1, n1 = t["landing"]
         ax.annotate("", xy=(e1, n1), xytext=(a[0], a[1]),
-                    arrowprops=dict(arrowstyle="->", color="0.3", linewidth=0.8))
+                    arrowprops=dict(arrowstyle="-|>", color="black", linewidth=1.2))
     cov = found["coverage"]
     ax.set_title(f"{len(found['cycles'])} cycles, coverage {100 * cov['fraction']:.1f}% "
                  f"(swath {swath:g} m)")

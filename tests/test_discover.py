@@ -327,3 +327,18 @@ def test_search_on_a_dask_cluster_finds_the_same_cycles(lake):
         there = search(lake, options, map=ex.map)
     assert here and [(c.isobath, c.headings, c.bounces.round(6).tolist()) for c in here] == \
         [(c.isobath, c.headings, c.bounces.round(6).tolist()) for c in there]
+
+
+def test_discover_covers_a_given_area_and_says_how_much(survey_file, tmp_path):
+    area = tmp_path / "north.wkt"
+    area.write_text("POLYGON ((0 100, 400 100, 400 300, 0 300, 0 100))")
+    code, out, err = _gozone("discover", survey_file, "--isobath", "3", "--area", area,
+                             "--swath", "30", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    cov = doc["coverage"]
+    assert cov["area"] == pytest.approx(400 * 200) and cov["swath"] == 30
+    tracks = shapely.MultiLineString([np.asarray(c["bounces"] + c["bounces"][:1])
+                                      for c in doc["cycles"]])
+    independent = tracks.buffer(15.0).intersection(shapely.from_wkt(area.read_text())).area
+    assert cov["fraction"] == pytest.approx(independent / (400 * 200), abs=0.02)
