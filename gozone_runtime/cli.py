@@ -544,8 +544,9 @@ def _run_folaga(args, out, journal) -> int:
     mission's origin and ``safety.sensor_timeout``; the run loop paces itself on ROS time
     (``advance=adapter.wait``), so a simulated ``/clock`` under ``/use_sim_time`` works too. The
     adapter's echosounder and compass events go into the journal with the supervisor's. Unless
-    ``--no-watchdog``, ``gozone watchdog`` is started first, in a session of its own (it
-    outlives this process), and stopped after the adapter has stopped the Folaga.
+    ``--no-watchdog``, ``gozone watchdog`` is started first (once the master answers), in a
+    session of its own (it outlives this process); the Folaga is not commanded before it is
+    up, and it is stopped after the adapter has stopped the Folaga.
     """
     from vehicles.folaga import FolagaConfigError, FolagaError, FolagaROS, import_ros
 
@@ -558,14 +559,22 @@ def _run_folaga(args, out, journal) -> int:
         import rosgraph
     except (FolagaError, ImportError) as exc:
         raise UsageError(str(exc)) from None
-    found = _validated_net(args, out)
-    if found is None:
-        return EXIT_NEGATIVE
-    mission, plan, net = found
     if not rosgraph.is_master_online():
         raise UsageError(f"no ROS master at {rosgraph.get_master_uri()}: start roscore (or the "
                          "Folaga's launch file) first, or set ROS_MASTER_URI")
+    # The watchdog comes up while the mission is planned and validated (both take a moment).
     watchdog = None if args.no_watchdog else start_watchdog(journal + ".watchdog.log")
+    try:
+        found = _validated_net(args, out)
+    except BaseException:
+        if watchdog is not None:
+            watchdog.stop()
+        raise
+    if found is None:
+        if watchdog is not None:
+            watchdog.stop()
+        return EXIT_NEGATIVE
+    mission, plan, net = found
     vehicle = sup = None
     # SIGTERM (systemd, roslaunch's escalation, kill) stops like Ctrl-C: through the `finally`
     # below, which stops the thrust, and `gozone: interrupted`.

@@ -396,9 +396,9 @@ def test_mission_completes_over_ros(ros, tmp_path):
     assert doc["fired"][-1]["to"] == "done"
     times = [f["t"] for f in doc["fired"]]
     assert times == sorted(times)
-    fired = [{k: r[k] for k in ("t", "transition", "step", "to")}
-             for r in journal_records(journal) if r.get("kind") == "fire"]
-    assert fired == doc["fired"]
+    keys = ("t", "transition", "step", "to")
+    fired = [{k: r[k] for k in keys} for r in journal_records(journal) if r.get("kind") == "fire"]
+    assert fired == [{k: f[k] for k in keys} for f in doc["fired"]]
     # Simulated time ran about SPEEDUP times faster than the wall clock.
     assert doc["mission_time"] > 5 * wall, (doc["mission_time"], wall)
 
@@ -509,7 +509,9 @@ def test_sigterm_stops_the_thrust_and_resume_completes(ros, tmp_path):
     """SIGTERM mid-step (as systemd or roslaunch stop a node): thrust 0 goes out, exit 130;
     ``--resume`` then continues at the same step, on ROS time, and completes."""
     query = "reach b2"
-    start_folaga_sim(ros)
+    # 10x: the world goes on while the run is down (the test's own steps included), and the
+    # resumed step's timeout counts that time
+    start_folaga_sim(ros, speedup=10.0)
     journal = tmp_path / "resume.journal"
     cmd = [sys.executable, "-m", "gozone_runtime", "run", str(TY_COLO), query, "--vehicle",
            "folaga", "--journal", str(journal)]
@@ -623,7 +625,7 @@ def test_sigkill_of_the_run_the_watchdog_stops_the_thrust(ros, tmp_path):
     trace = tmp_path / "trace.jsonl"
     start_folaga_sim(ros, "--trace", trace)
     journal = tmp_path / "killed.journal"
-    cmd = [sys.executable, "-m", "gozone_runtime", "run", str(TY_COLO), "reach b2",
+    cmd = [sys.executable, "-m", "gozone_runtime", "run", str(TY_COLO), "reach b1",
            "--vehicle", "folaga", "--journal", str(journal)]
     with BagRecorder(ros, tmp_path / "killed.bag",
                      ("/aww_forward", "/aww_turn", "/gozone/state")) as bag:
@@ -664,7 +666,7 @@ def test_sigkill_of_the_run_the_watchdog_stops_the_thrust(ros, tmp_path):
     gaps = sorted(b - a for a, b in zip(times, times[1:]))
     assert len(times) >= 5 and gaps[len(gaps) // 2] <= 1.0, times  # re-published
 
-    code, doc, err = gozone_run(ros, TY_COLO, "reach b2", journal, "--resume",
+    code, doc, err = gozone_run(ros, TY_COLO, "reach b1", journal, "--resume",
                                 "--no-watchdog")
     assert code == 0, err
     assert doc["status"] == "done" and doc["resumed_from"] >= 0

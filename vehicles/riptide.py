@@ -15,9 +15,11 @@ Variable         Type    Units  Rate and meaning
 DESIRED_HEADING  double  deg    nautical, [0, 360); at each new command, then re-posted by
                                 the keepalive (default 2 Hz, never below 2 Hz); the last
                                 heading is held when the command has none
-DESIRED_SPEED    double  m/s    same rate; 0 on ``done`` and on ``abort``
+DESIRED_SPEED    double  m/s    same rate; 0 on ``done``, on ``abort`` and while a NAV
+                                variable is lost
 DESIRED_DEPTH    double  m      same rate; the ``depth`` parameter (default 0 = surface);
-                                0 on ``abort`` with ``surface``
+                                0 on ``abort`` with ``surface`` and while a NAV variable
+                                is lost
 ===============  ======  =====  ===========================================================
 
 Subscriptions (read from the MOOSDB)
@@ -28,11 +30,16 @@ Variable         Type    Units  Rate and use
 NAV_HEADING      double  deg    as the Riptide publishes it; ``Observation.heading``
 NAV_DEPTH        double  m      vehicle depth below the surface, positive down
 NAV_ALTITUDE     double  m      height above the bottom (altimeter / echosounder)
+MOOS_MANUAL_     string         ``true``: the operator drives (``Observation.manual``, the
+OVERIDE                         mission pauses, nothing is posted); pHelmIvP's spelling,
+                                ``MOOS_MANUAL_OVERRIDE`` is read too
 ===============  ======  =====  ===========================================================
 
 ``Observation.depth`` is the *water* depth, ``NAV_DEPTH + NAV_ALTITUDE``: what the stable-cycle
-missions call the echosounder's reading. It is None when either term is missing, stale, not
-finite, or when the altitude is negative (no bottom lock). ``Observation.t`` is MOOS time
+missions call the echosounder's reading. A reading counts once: it is there only when a new
+NAV_ALTITUDE message (new by its MOOS time) has come since the last observation, and None when
+none has, when either term is stale or not finite, or when the altitude is negative (no bottom
+lock); ``Observation.heading`` likewise for NAV_HEADING. ``Observation.t`` is MOOS time
 (pymoos) or the host's clock in Unix seconds (the tools), which MOOS time follows.
 
 Why it is built this way. The 2020 Go-Zone report (section 3.1.1.4) tried this bridge with one
@@ -55,6 +62,12 @@ answered here:
 A variable whose value stops arriving for ``stale_after`` seconds is *stale*: the observation
 then leaves out what depends on it (depth for NAV_DEPTH / NAV_ALTITUDE, heading for
 NAV_HEADING), and an event records it once per episode, with a second one when data returns.
+For ``sensor_timeout`` seconds it is *lost*: the bridge stops the Riptide itself (speed 0,
+depth 0) until data returns, whatever it is commanded. Four more rules keep the vehicle safe:
+a poke still running with an older value of a variable is killed when a new value is posted
+(an old heading never lands after a new one); the manual override silences the bridge; the
+final stop is posted in full at :meth:`RiptideBridge.close`; every event, the transport's too,
+goes to the bridge's ``on_event`` listener (``gozone run``: the journal).
 Streaming ``uXMS`` reprints the last value of every variable at each report, fresh or not, so
 freshness is read from its (T)ime column (``--show=time``): a row is a new message only when
 its time or its value changed.
