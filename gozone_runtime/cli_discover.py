@@ -12,6 +12,11 @@ import os
 
 __all__ = ["register", "cmd_discover", "discover"]
 
+_HEADER = "# Written by gozone discover"
+# metres between --min-depth and the shallowest isobath: the vehicle detects a crossing a
+# little beyond it and turns beyond that (the detector's hysteresis band is 0.1 m)
+_SAFETY_MARGIN = 0.2
+
 
 def _positive(text: str) -> float:
     try:
@@ -173,9 +178,10 @@ def cmd_discover(args, out) -> int:
     if not os.path.exists(args.bathymetry):
         raise UsageError(f"{args.bathymetry}: no such file")
     for d in args.isobath or ():
-        if d <= args.min_depth:
-            raise UsageError(f"isobath {d:g} m is not deeper than --min-depth "
-                             f"{args.min_depth:g} m: a vehicle could not fly it safely")
+        if d < args.min_depth + _SAFETY_MARGIN:
+            raise UsageError(f"isobath {d:g} m is not at least {_SAFETY_MARGIN:g} m deeper than "
+                             f"--min-depth {args.min_depth:g} m: a vehicle overshooting it "
+                             "would abort")
     if args.headings:
         from discover.search import why_excluded
         for hl in args.headings:
@@ -184,6 +190,15 @@ def cmd_discover(args, out) -> int:
                 raise UsageError(f"--headings {','.join(f'{h:g}' for h in hl)}: {why}")
     if args.lattice > 180:
         raise UsageError(f"--lattice {args.lattice:g}: at most 180 degrees")
+    if args.output and os.path.exists(args.output):
+        try:
+            with open(args.output, encoding="utf-8", errors="replace") as f:
+                first = f.readline()
+        except OSError as exc:
+            raise UsageError(f"{args.output}: cannot read: {exc.strerror or exc}") from None
+        if not first.startswith(_HEADER):
+            raise UsageError(f"{args.output}: exists and was not written by gozone discover: "
+                             "not overwriting it (remove it or choose another -o)")
     area = read_area(args.area) if args.area else None
     bathy = Bathymetry.load(args.bathymetry, kriging=args.kriging)
     isobaths = args.isobath or default_isobaths(bathy, args.min_depth)
@@ -212,7 +227,7 @@ def cmd_discover(args, out) -> int:
             cycles, transitions, name=name, speed=args.speed, min_depth=args.min_depth,
             bathymetry=relative_bathymetry(args.bathymetry, args.output),
             origin=getattr(bathy, "origin", None),
-            comment=[f"Written by gozone discover from {os.path.basename(args.bathymetry)}: "
+            comment=[f"{_HEADER[2:]} from {os.path.basename(args.bathymetry)}: "
                      f"isobaths {', '.join(f'{d:g}' for d in isobaths)} m, swath "
                      f"{args.swath:g} m, {len(found['candidates'])} stable cycles found, "
                      f"{len(cycles)} chosen.",

@@ -311,6 +311,8 @@ def test_discover_bad_input_is_one_line_exit_2(survey_file, tmp_path):
     for argv in (("discover", tmp_path / "nope.xyz"),
                  ("discover", survey_file, "--headings", "0,180"),
                  ("discover", survey_file, "--isobath", "0.2"),
+                 ("discover", survey_file, "--isobath", "0.6"),  # too close to min_depth
+                 ("discover", survey_file, "-o", survey_file),  # not ours: never clobbered
                  ("discover", survey_file, "--area", tmp_path / "nope.wkt")):
         code, out, err = _gozone(*argv)
         assert code == 2, (argv, err)
