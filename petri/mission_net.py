@@ -1,7 +1,8 @@
 """The mission net: a plan as a timed, interpreted Petri net (a Merlin time Petri net with
 guards and actions), the net that validation proves and the supervisor runs.
 
-Structure (held by a SNAKES :class:`snakes.nets.PetriNet`, black tokens):
+Structure (Go-Zone's own places and transitions; :meth:`MissionNet.snakes` builds the same
+structure as a SNAKES net on demand, for cross-checks):
 
 - one place per plan step being executed, ``s03_c1_d1`` for the third step (c1 -> d1); the
   initial marking holds the first step; a ``done`` place and an ``abort`` place;
@@ -10,25 +11,35 @@ Structure (held by a SNAKES :class:`snakes.nets.PetriNet`, black tokens):
   bounced on; the transition ``arm_02`` (guard :class:`~petri.guards.NearSide`) moves the token
   to the armed place once the depth is confirmed on the near side, and only then may
   ``arrive_02`` (guard :class:`~petri.guards.IsobathCrossing`) fire;
+- a ``crosses`` step's clock survives its arming: the step's entry also marks
+  ``s02_b1_c1_clock``, which only ``clock_02`` (``[T, T]``) and the arrival read, so the
+  timeout counts from the step's start; ``clock_02`` marks ``s02_b1_c1_late`` and
+  ``timeout_02_arming`` / ``timeout_02`` (``[0, 0]``) take the token to ``abort``;
 - each step's arrival transition ``arrive_NN`` carries its guard, its static interval
   ``[earliest, latest]`` in seconds and its action: the heading to command next
-  (:class:`~petri.guards.Steer`), or :class:`~petri.guards.Finish` after the last step;
-- each place of a step has a timeout transition to ``abort`` (``timeout_NN``, and
-  ``timeout_NN_arming`` for the arming place) at the step's latest time, whose action is the
-  safe one (:class:`~petri.guards.SafeAbort`: stop, surface) — the lost-robot case of 3.3.1.1.
+  (:class:`~petri.guards.Steer`), or :class:`~petri.guards.Finish` after the last step; a
+  timed step's ``timeout_NN`` (``[T, T]``) goes to ``abort`` with the safe action
+  (:class:`~petri.guards.SafeAbort`: stop, surface) — the lost-robot case of 3.3.1.1;
+- faults, from every step place (arming included), to ``abort``: a lost sensor
+  (:class:`~petri.guards.SensorLost`, ``fault_NN[_arming]_echosounder_lost``,
+  ``..._compass_lost``), shallow water (:class:`~petri.guards.Shallow`), both ``[0, w[``; with
+  ``safety.max_duration`` an ``endurance`` place marked all mission long, ``max_duration``
+  (``[D, D]``) marking ``overdue``, and ``..._max_duration`` (``[0, 0]``) from every step.
+  Every exit to ``abort`` takes all the step's tokens (and ``endurance``), so nothing is left
+  to fire after it; the final arrival takes ``endurance`` too.
 
 Laps are **unrolled**: the plan already lists every lap's steps, so the net is a chain and the
 lap of each step is in its place's annotations. ``elapsed_as`` durations are net variables
 (``duration_b1_c1``) written by the action of the arrival that ends their step (the first time
 only) and read by :class:`~petri.guards.AfterMeasured` guards.
 
-Intervals, per step, relative to the moment the transition became enabled:
+Intervals, per step (TINA's semantics: from the moment the transition became enabled):
 
 ==================  ==========================  =============================================
-until               arrival (and arming)        timeout
+until               arrival (and arming)        timeout (from the step's start)
 ==================  ==========================  =============================================
 ``elapsed: S``      ``[S, S]``                  ``T = timeout or timeout_factor x S``
-``crosses: Z``      ``[0, T]`` (both)           ``T = timeout or timeout_factor x cost``
+``crosses: Z``      ``[0, w[`` (both)           ``T = timeout or timeout_factor x cost``
 ``elapsed_as``      the measured step's bounds  ``T = timeout or timeout_factor x its cost``
                     (``[d, d]`` with a default
                     when not yet measured)
@@ -295,7 +306,7 @@ def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
     >>> with Reasoner(m) as r:
     ...     net = build_mission_net(r.query("reach c1"), m)
     >>> sorted(net.places)
-    ['abort', 'done', 's1_a1_b1', 's2_b1_c1', 's2_b1_c1_arming']
+    ['abort', 'done', 's1_a1_b1', 's2_b1_c1', 's2_b1_c1_arming', 's2_b1_c1_clock', 's2_b1_c1_late']
     >>> net.transitions["arrive_1"].interval, net.transitions["arrive_1"].action.heading
     ((60.0, 60.0), 0.0)
     """
