@@ -215,3 +215,50 @@ def test_incomplete_validation_claims_nothing_unseen():
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 3 and "deadlock" not in p.stdout.replace("deadlocks 0", "")
     assert "only what was seen" in p.stdout and "safe unknown" in p.stdout
+
+
+def parse_tina(text):
+    """An independent reader of the TINA export: places, tokens, integer intervals."""
+    import re
+    unit = float(re.match(r"# .* time unit ([0-9.e-]+) s ", text).group(1))
+    places, initial, trs = [], [], []
+    for line in text.splitlines():
+        if line.startswith("pl "):
+            m = re.fullmatch(r"pl (\S+)(?: \((\d+)\))?", line)
+            places.append(m.group(1))
+            initial.append(int(m.group(2) or 0))
+    at = {p: k for k, p in enumerate(places)}
+    for line in text.splitlines():
+        m = re.fullmatch(r"tr (\S+) \[(\d+),(\d+|w)[\]\[] (.*) -> (.*)", line)
+        if m:
+            hi = math.inf if m.group(3) == "w" else int(m.group(3))
+            trs.append((m.group(1), {at[p]: 1 for p in m.group(4).split()},
+                        {at[p]: 1 for p in m.group(5).split()}, int(m.group(2)), hi))
+    return unit, places, initial, trs
+
+
+@pytest.mark.parametrize("query", ["reach c1", "loop small_l 1 time"])
+def test_tina_export_read_back_has_validations_semantics(ty_colo, query):
+    """The TINA text, read by an independent parser, explored by state classes and (for the
+    small one) by the integer-time brute force of test_stateclass: the same fired transitions
+    and the same duration bounds as validation."""
+    from petri.export import tina_text
+    from petri.stateclass import TimeNet, explore_classes, goal_dates
+    mission, reasoner = ty_colo
+    net = build_mission_net(reasoner.query(query), mission)
+    report = validate_mission(net)
+    unit, places, initial, trs = parse_tina(tina_text(net))
+    tnet = TimeNet(places, initial, trs)
+    done, abort = places.index("done"), places.index("abort")
+    g = explore_classes(tnet, terminal=lambda m: m[done] or m[abort])
+    assert sorted(tnet.transitions[t].id for t in g.fired) == sorted(
+        t for t in net.transitions if t not in report.dead_transitions)
+    lo, hi = goal_dates(tnet, lambda m: m[done] > 0, terminal=lambda m: m[abort] > 0)
+    assert (float(lo) * unit, float(hi) * unit) == pytest.approx(
+        (report.duration["min"], report.duration["max"]))
+    if query == "reach c1":
+        from test_stateclass import Brute, brute_dates
+        brute = Brute(len(places), initial, trs, goal=done, cap=1)
+        seen, edges = brute.explore(limit=200000)
+        assert tuple(x * unit for x in brute_dates(brute, seen, edges)) == pytest.approx(
+            (report.duration["min"], report.duration["max"]))
