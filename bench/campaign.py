@@ -119,13 +119,13 @@ def _fmt(v, digits=1):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="a small size, for checking")
-    ap.add_argument("--runs", type=int, help="runs per measurement (default 300; quick 16)")
+    ap.add_argument("--runs", type=int, help="runs per measurement (default 200; quick 16)")
     ap.add_argument("--repeats", type=int, help="repeats per measurement (default 3; quick 1)")
     ap.add_argument("--target-runs", type=int,
                     help="runs of the timed gozone campaign (default 1000; quick 40)")
     ap.add_argument("--no-write", action="store_true", help="leave docs/benchmarks.md alone")
     a = ap.parse_args(argv)
-    runs = a.runs or (16 if a.quick else 300)
+    runs = a.runs or (16 if a.quick else 200)
     repeats = a.repeats or (1 if a.quick else 3)
     target = a.target_runs or (40 if a.quick else 1000)
     cores = os.cpu_count() or 1

@@ -47,11 +47,12 @@ def register(sub) -> None:
     c = sub.add_parser("campaign", help="fly a mission many times under drawn conditions",
                        description="Fly MISSION's plan for QUERY --runs times, each run under "
                        "conditions drawn from the ranges given (A:B, or one value), and report "
-                       "the success probability with its 95%% Wilson interval, the statuses "
+                       "the success probability with its 95% Wilson interval, the statuses "
                        "and their causes, the duration quantiles and the arrival spread.")
     c.add_argument("mission", metavar="MISSION")
     c.add_argument("query", metavar="QUERY")
-    c.add_argument("--runs", type=_positive_int, required=True, metavar="N")
+    c.add_argument("--runs", type=_positive_int, required=True, metavar="N",
+                   help="how many runs to fly")
     c.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
     c.add_argument("--bathymetry", metavar="F", help="bathymetry (default: the mission's)")
     c.add_argument("--noise", type=_range_type("--noise"), default=(0.02, 0.02),

@@ -36,6 +36,7 @@ import argparse
 import logging
 import math
 import os
+import time
 import warnings
 from contextlib import contextmanager
 from typing import Callable, Iterator, List, Optional, Sequence
@@ -102,12 +103,15 @@ class Executor:
         How many worker processes answered the probe.
     local : bool
         Whether the cluster was started by :func:`open_executor` (and is closed with it).
+    timeout : float
+        Seconds :meth:`map` waits with no worker left before it gives up.
     """
 
-    def __init__(self, client, *, local: bool, workers: int):
+    def __init__(self, client, *, local: bool, workers: int, timeout: float = PROBE_TIMEOUT):
         self.client = client
         self.local = local
         self.workers = workers
+        self.timeout = timeout
         self.address = client.scheduler.address
 
     def __repr__(self) -> str:
@@ -135,6 +139,8 @@ class Executor:
         Exception
             Whatever ``fn`` raised, re-raised.
         """
+        from concurrent.futures import CancelledError
+
         from distributed import as_completed
         from distributed.scheduler import KilledWorker
 
@@ -156,19 +162,47 @@ class Executor:
         done = 0
         if progress is not None:
             progress(0, n)
+        queue = as_completed([f for _, f in futures.values()], loop=self.client.loop)
+        alone_since = None          # since when the cluster has had no worker at all
+        checked = time.monotonic()
         try:
-            for future in as_completed([f for _, f in futures.values()], loop=self.client.loop):
-                part, _ = futures[future.key]
-                try:
-                    values = future.result()
-                except KilledWorker as exc:
-                    raise ExecutorError(f"a batch of runs was lost with its workers too many "
-                                        f"times ({exc}): the workers keep dying") from None
-                for i, value in zip(part, values):
-                    results[i] = value
-                done += len(part)
-                if progress is not None:
-                    progress(done, n)
+            while not queue.is_empty():
+                finished = queue.next_batch(block=False)
+                if not finished:
+                    time.sleep(0.02)
+                    if time.monotonic() - checked < 1.0:
+                        continue
+                    # nothing back for a second: fine while workers remain; none for a probe
+                    # timeout is a cluster that lost them all, not a long batch
+                    checked = time.monotonic()
+                    if self.client.scheduler_info(n_workers=-1)["workers"]:
+                        alone_since = None
+                    elif alone_since is None:
+                        alone_since = checked
+                    elif checked - alone_since > self.timeout:
+                        raise ExecutorError(f"every dask worker of {self.address} is gone, "
+                                            f"{queue.count()} batches of runs undone")
+                    continue
+                checked = time.monotonic()
+                for future in finished:
+                    part, _ = futures[future.key]
+                    try:
+                        values = future.result()
+                    except CancelledError:
+                        # the function shipped to the workers went with the last of them
+                        raise ExecutorError(f"every dask worker of {self.address} is gone, "
+                                            f"and the work shipped to them: "
+                                            f"{queue.count() + 1} batches of runs undone") \
+                            from None
+                    except KilledWorker as exc:
+                        raise ExecutorError(f"a batch of runs was lost with its workers too "
+                                            f"many times ({exc}): the workers keep dying") \
+                            from None
+                    for i, value in zip(part, values):
+                        results[i] = value
+                    done += len(part)
+                    if progress is not None:
+                        progress(done, n)
         finally:
             for _, f in futures.values():
                 f.release()
@@ -305,7 +339,7 @@ def open_executor(scheduler: Optional[str] = None, workers: Optional[int] = None
                                     f"{exc}") from None
         try:
             n = _check_workers(client, timeout)
-            yield Executor(client, local=cluster is not None, workers=n)
+            yield Executor(client, local=cluster is not None, workers=n, timeout=timeout)
         finally:
             client.close()
             if cluster is not None:

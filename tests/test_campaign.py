@@ -288,8 +288,19 @@ def test_a_worker_that_cannot_import_the_project_is_a_clear_error(tmp_path):
             with open_executor(address, timeout=20):
                 pass
         assert time.monotonic() - started < 15
+        _stop([worker])
+        # a cluster that loses every worker mid-map: an error once none has come back
+        good = _start(["worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
+                       "--host", "127.0.0.1"])
+        _wait_workers(address, 1)
+        with open_executor(address, timeout=3) as ex:
+            def kill(done, total):
+                if done == 0:
+                    os.killpg(good.pid, signal.SIGKILL)
+            with pytest.raises(ExecutorError, match="every dask worker .* is gone"):
+                ex.map(time.sleep, [0.5] * 8, batch_size=1, progress=kill)
     finally:
-        _stop([worker, scheduler])
+        _stop([worker, scheduler] + ([good] if "good" in locals() else []))
     # and no scheduler at all: a clear error too, not a hang
     with pytest.raises(ExecutorError, match="cannot reach the dask scheduler"):
         with open_executor(address, timeout=2):

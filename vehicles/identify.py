@@ -168,7 +168,8 @@ def _record(streams, manual, source) -> Record:
         return np.array(rows, dtype=float).reshape(-1, k)
     cmd, hdg, pos = arr(streams["cmd"], 3), arr(streams["hdg"], 2), arr(streams["pos"], 3)
     if not len(cmd):
-        raise IdentificationError(f"{source}: no thrust and turn commands in the log")
+        raise IdentificationError(f"{source}: no thrust and turn commands in the log (a "
+                                  f"kinematic simulation has none: simulate --model folaga)")
     rec = Record(cmd[:, 0], np.clip(cmd[:, 1], 0.0, 1.0), np.clip(cmd[:, 2], -1.0, 1.0),
                  hdg[:, 0], hdg[:, 1], pos[:, 0], pos[:, 1], pos[:, 2], source=source)
     if manual:
