@@ -226,3 +226,15 @@ def test_random_nets_are_not_all_trivial():
         if any(g.time_can_diverge(k) for k in range(len(g.classes)) if g.classes[k][2]):
             kinds.add("time diverges")
     assert kinds == {"dead transition", "cycle", "time diverges"}
+
+
+def test_a_cycle_off_the_way_to_the_goal_does_not_make_it_unbounded():
+    # p -a-> q -b-> done; q -c-> r -d-> s -e-> r (a loop that never reaches done)
+    trs = [("a", {0: 1}, {1: 1}, 1, 1), ("b", {1: 1}, {2: 1}, 1, 2),
+           ("c", {1: 1}, {3: 1}, 0, 3), ("d", {3: 1}, {4: 1}, 1, 1), ("e", {4: 1}, {3: 1}, 1, 1)]
+    net = TimeNet(["p", "q", "done", "r", "s"], (1, 0, 0, 0, 0), trs)
+    assert goal_dates(net, lambda m: m[2] > 0) == (2, 3)
+    # a loop on the way: q -f-> q, so done can come as late as one likes
+    looped = TimeNet(["p", "q", "done", "r", "s"], (1, 0, 0, 0, 0),
+                     trs + [("f", {1: 1}, {1: 1}, 1, 1)])
+    assert goal_dates(looped, lambda m: m[2] > 0) == (2, INF)
