@@ -264,6 +264,9 @@ class Supervisor:
     # --- state --------------------------------------------------------------------------
     @property
     def place(self) -> str:
+        return self._place
+
+    def _main_place(self) -> str:
         main = [p for p, n in self.marking.items()
                 if n and self.net.places[p].role not in AUX_ROLES]
         for p in main:
@@ -340,6 +343,7 @@ class Supervisor:
                         self._detectors[t.step] = IsobathDetector(g.depth, g.going,
                                                                   g.hysteresis, g.confirm)
         self._enabled = now
+        self._place = self._main_place()
         live = {self.net.transitions[t].step for t in now
                 if isinstance(self.net.transitions[t].guard, (NearSide, IsobathCrossing))}
         for s in list(self._detectors):
