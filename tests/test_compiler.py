@@ -49,3 +49,29 @@ def test_quoting_and_floats_read_back():
     for x in [0.0, 60.0, 1e-7, 1.5e300, -2.25, 123456789.125]:
         r = janus.query_once("term_string(T, S), float(T), X is T", {"S": prolog_float(x)})
         assert r["X"] == x
+
+
+PARALLEL = """\
+gozone: 1
+name: parallel
+zones: {a: [0, 0], b: [30, 0], c: [30, 30]}
+cycles:
+  t:
+    - {from: a, to: b, heading: auto, until: {elapsed: 30}}
+    - {from: b, to: c, heading: auto, until: {elapsed: 30}}
+    - {from: c, to: a, heading: auto, until: {elapsed: 40}}
+transitions:
+  - {from: a, to: b, heading: auto, until: {elapsed: 50}, cost: 50}
+"""
+
+
+def test_path_answers_once_per_move_sequence_as_documented():
+    """A leg and a transition both join a to b: path/4 gives [a, b] twice, once per move and
+    each with its own cost (documented in gozone.pl); distinct/2 gives the zone list once."""
+    from reasoning import parse_mission
+    with PrologMission(parse_mission(PARALLEL, "parallel.yaml")) as kb:
+        answers = kb.solutions("path(a, b, P, C)")
+        assert sorted((tuple(a["P"]), a["C"]) for a in answers) == [(("a", "b"), 30.0),
+                                                                     (("a", "b"), 50.0)]
+        assert len(kb.solutions("distinct(P, path(a, b, P, _))")) == 1
+        assert kb.call("shortest(a, b, P, C)")["C"] == 30.0
