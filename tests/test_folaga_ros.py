@@ -605,9 +605,14 @@ def test_compass_silence_stops_the_folaga_and_aborts(ros, tmp_path):
 
     forward, turn = at_vehicle("/aww_forward"), at_vehicle("/aww_turn")
     assert any(v > 0.5 for t, v in forward if t < off)  # it was driving
-    # The adapter's own stop: thrust and turn 0 from its timeout on, before the supervisor's.
+    # No steering on a stale estimate: turn 0 after ~compass_gap (1 s), the thrust still on...
+    straight = next(t for t, v in turn if t > off and v == 0.0)
+    assert straight - off < 2.0, (off, straight)
+    # ... then the adapter's own stop: thrust and turn 0 from its timeout on, before the
+    # supervisor's.
     stopped = next(t for t, v in forward if t > off and v == 0.0)
-    assert stopped - off < 4.5, (off, stopped)
+    assert straight < stopped and 2.8 < stopped - off < 4.5, (off, straight, stopped)
+    assert all(v == 0.0 for t, v in turn if straight <= t)
     assert all(v == 0.0 for t, v in forward + turn if t >= stopped), (forward[-5:], turn[-5:])
     last = doc["fired"][-1]
     assert last["to"] == "abort" and last["step"] == 1, doc["fired"]
