@@ -421,12 +421,14 @@ def write_rows(path: str, rows: Sequence[dict]) -> str:
 def progress_bar(stream, width: int = 40) -> Callable[[int, int], None]:
     """A progress callback drawing ``[#####.....] done/total runs, rate`` on ``stream``
     (a terminal), finished with a new line at 100%."""
-    started = time.monotonic()
+    started = [time.monotonic()]
 
     def show(done: int, total: int) -> None:
+        if done == 0:                    # the runs start now (after the cluster's start-up)
+            started[0] = time.monotonic()
         frac = done / total if total else 1.0
         filled = int(round(width * frac))
-        elapsed = time.monotonic() - started
+        elapsed = time.monotonic() - started[0]
         rate = f", {done / elapsed:.0f} runs/s" if elapsed > 0 and done else ""
         stream.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} runs{rate}")
         if done >= total:

@@ -173,14 +173,17 @@ def cmd_campaign(args, out) -> int:
         show = progress_bar(sys.stderr)
     started = time.monotonic()
     with open_executor_from_args(args) as ex:
+        startup = time.monotonic() - started
         workers = ex.workers
         where = ex.address if not ex.local else "local"
         rows = run_campaign(setup, spec, args.runs, args.seed, ex, progress=show)
+        flying = time.monotonic() - started - startup
     wall = time.monotonic() - started
     summary = summarize(rows)
     doc = {"status": "ok", "mission": mission.name, "query": args.query, "seed": args.seed,
            "conditions": spec.to_dict(), "workers": workers, "scheduler": where,
-           "wall_time": wall, **summary}
+           "wall_time": wall, "startup_time": startup,
+           "runs_per_second": (args.runs / flying) if flying > 0 else None, **summary}
     extra = []
     if args.output:
         try:
@@ -216,10 +219,11 @@ def campaign_text(doc: dict) -> list:
     """The campaign's answer for people, from its JSON document."""
     lines = []
     n = doc["runs"]
-    rate = n / doc["wall_time"] if doc["wall_time"] > 0 else math.inf
+    rate = doc["runs_per_second"]
     lines.append(f"campaign {doc['mission']}: {n} runs of {doc['query']!r}, seed {doc['seed']}, "
-                 f"{doc['workers']} workers ({doc['scheduler']}), {doc['wall_time']:.1f} s "
-                 f"wall ({rate:.0f} runs/s)")
+                 f"{doc['workers']} worker{'s' if doc['workers'] != 1 else ''} "
+                 f"({doc['scheduler']}), {doc['wall_time']:.1f} s wall, start-up "
+                 f"{doc['startup_time']:.1f} s ({rate or math.inf:.1f} runs/s)")
     s = doc["success"]
     lo, hi = s["interval"]
     lines.append(f"success: {s['count']}/{n} = {_pct(s['probability'])} "
