@@ -129,6 +129,7 @@ def main(argv=None):
     repeats = a.repeats or (1 if a.quick else 3)
     target = a.target_runs or (40 if a.quick else 1000)
     cores = os.cpu_count() or 1
+    load = os.getloadavg()[0]
     s = setup()
     rows = []
     plain_loop(s, 2, 99)  # warm
@@ -159,7 +160,7 @@ def main(argv=None):
 
     lines = ["| executor | workers | start-up s | runs/s (min-max) | speed-up | target "
              "(0.8 x workers) | overhead per run ms |", "|---|---|---|---|---|---|---|"]
-    base = runs / statistics.median(seq)
+    base = statistics.median([runs / w for w in seq])
     for name, workers, startup, walls in rows:
         rates = [runs / w for w in walls]
         rate = statistics.median(rates)
@@ -177,7 +178,9 @@ def main(argv=None):
     lines.append("")
     lines.append(f"Measured {time.strftime('%Y-%m-%d')} on {cores} cores, {runs} runs per "
                  f"measurement, {repeats} repeat(s); plain loop {per_run * 1000:.1f} ms per run. "
-                 f"Overhead per run: core-seconds per run beyond the plain loop's.")
+                 f"Overhead per run: core-seconds per run beyond the plain loop's. Load "
+                 f"average {load:.1f} at the start, {os.getloadavg()[0]:.1f} at the end "
+                 f"(other work on the machine slows every row and blurs the speed-ups).")
     out = "\n".join(lines)
     print(out)
     if not a.no_write and not a.quick:
