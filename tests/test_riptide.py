@@ -624,6 +624,12 @@ class FakeMsg:
     def double(self):
         return self._value
 
+    def is_string(self):
+        return isinstance(self._value, str)
+
+    def string(self):
+        return self._value
+
 
 def fake_pymoos():
     """A FAKE pymoos module object: comms() records every call made to it."""
@@ -686,6 +692,13 @@ def test_pymoos_selected_when_it_imports(monkeypatch):
         assert comms.on_mail() is True
         obs = bridge.observe()
         assert (obs.t, obs.depth, obs.heading) == (5000.25, 5.5, pytest.approx(10.0))
+        assert not obs.manual
+        comms.inbox = [FakeMsg(MOOS_MANUAL_OVERIDE, "TRUE")]  # a string, as pHelmIvP reads it
+        comms.on_mail()
+        assert bridge.observe().manual
+        comms.inbox = [FakeMsg(MOOS_MANUAL_OVERIDE, "false")]
+        comms.on_mail()
+        assert not bridge.observe().manual
         bridge.command(Command(heading=45.0, speed=1.0))
         expected = [("notify", DESIRED_HEADING, 45.0, 5000.25),
                     ("notify", DESIRED_SPEED, 1.0, 5000.25),
