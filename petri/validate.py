@@ -213,7 +213,8 @@ def _fault_gaps(net: MissionNet) -> list:
     return gaps
 
 
-def validate_mission(net: MissionNet, max_states: Optional[int] = None, **limits) -> Report:
+def validate_mission(net: MissionNet, max_states: Optional[int] = None, *,
+                     max_memory: Optional[int] = None) -> Report:
     """Prove a mission net: the state class graph of its time Petri net
     (:mod:`petri.stateclass`), the semantics the supervisor runs.
 
@@ -230,9 +231,10 @@ def validate_mission(net: MissionNet, max_states: Optional[int] = None, **limits
     max_states : int, optional
         Stop after this many state classes (the report is then ``incomplete``: it claims no
         deadlock, safety, hang or never-fired verdict it did not see).
-    **limits
-        Accepted for the P/T explorer's budgets (``max_memory``); a mission's state classes
-        are bounded by ``max_states``.
+    max_memory : int, optional (keyword)
+        A memory budget in bytes: the search stops (``incomplete``) before the classes it
+        keeps would take more, at an estimated size per class (its marking and its firing
+        domain's matrix).
     """
     defects: list[Defect] = []
     for t in net.transitions.values():
@@ -244,6 +246,14 @@ def validate_mission(net: MissionNet, max_states: Optional[int] = None, **limits
         return Report("mission", 0, 0, 0, None, None, None, 0, None, True, None, [], None,
                       defects, max_states, net.name)
     tnet, trs, at, hooks = _time_net(net)
+    limit_text = None
+    if max_memory is not None:
+        per_class = _class_bytes(net)
+        budget = max(1, int(max_memory // per_class))
+        if max_states is None or budget < max_states:
+            max_states = budget
+            limit_text = (f"memory budget {max_memory / 2**20:.3g} MiB reached "
+                          f"(about {per_class} bytes a state class)")
     g = explore_classes(tnet, max_states=max_states, **hooks)
     complete = g.complete
     places = tnet.places
@@ -313,8 +323,20 @@ def validate_mission(net: MissionNet, max_states: Optional[int] = None, **limits
                     complete, goal, forbidden, duration, defects, max_states, net.name)
     report.hangs = hang_places
     if not complete:
-        report.limit = f"stopped at {max_states} state classes"
+        report.limit = limit_text or f"stopped at {max_states} state classes"
     return report
+
+
+def _class_bytes(net: MissionNet) -> int:
+    """An estimate of one state class's memory: the marking, the enabled tuple and the square
+    firing domain of the most transitions a step place enables at once (ints, tuples, the
+    index entry)."""
+    out: dict[str, int] = {}
+    for t in net.transitions.values():
+        for p in t.inputs:
+            out[p] = out.get(p, 0) + 1
+    n = 2 * max(out.values(), default=1) + 2
+    return 200 + 8 * len(net.places) + (n + 1) * (n + 1) * 36 + 64 * n
 
 
 def _duration(g, tnet, goal_classes, goal_i, hooks, max_states) -> Optional[dict]:
