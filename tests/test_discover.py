@@ -284,12 +284,17 @@ def _gozone(*argv):
     return code, out.getvalue(), err.getvalue()
 
 
-def test_discover_writes_a_mission_that_checks_plans_and_validates(survey_file, tmp_path):
-    mission = tmp_path / "lake.yaml"
+@pytest.fixture(scope="module")
+def discovered(survey_file, tmp_path_factory):
+    mission = tmp_path_factory.mktemp("mission") / "lake.yaml"
     code, out, err = _gozone("discover", survey_file, "--isobath", "2", "3", "--max-cycles",
                              "3", "-o", mission, "--json")
     assert code == 0, err
-    doc = json.loads(out)
+    return mission, json.loads(out)
+
+
+def test_discover_writes_a_mission_that_checks_plans_and_validates(survey_file, discovered):
+    mission, doc = discovered
     assert doc["status"] == "ok" and doc["cycles"]
     for c in doc["cycles"]:
         assert set(c) >= {"id", "isobath", "headings", "bounces", "lap_factor",
@@ -305,6 +310,25 @@ def test_discover_writes_a_mission_that_checks_plans_and_validates(survey_file, 
     assert _gozone("query", mission, "survey all")[0] == 0
     code, out, _ = _gozone("validate", mission, "survey all")
     assert code == 0 and "SOUND" in out
+
+
+def test_the_discovered_mission_flies_and_its_cycles_settle(discovered):
+    """Every cycle, entered by the transitions discovery found, settles lap over lap."""
+    mission, doc = discovered
+    code, out, err = _gozone("simulate", mission, "survey all 6 times", "--json")
+    assert code == 0, err
+    rep = json.loads(out)
+    assert rep["status"] == "done"
+    assert rep["laps"] == {c["id"]: 6 for c in doc["cycles"]}
+    for c in doc["cycles"]:
+        spreads = [rep["spread"][f"{c['id']}_{k + 1}"] for k in range(len(c["bounces"]))]
+        first = np.mean([s[0] for s in spreads])
+        last = np.mean([s[-1] for s in spreads])
+        # the spread shrinks at the lap factor's pace, down to what the echosounder's noise
+        # keeps stirring (more for a weakly contracting cycle)
+        assert last <= max(4.0, 0.8 * first), (c["id"], c["lap_factor"], spreads)
+        if c["lap_factor"] <= 0.5:
+            assert max(s[-1] for s in spreads) < 2.5, (c["id"], c["lap_factor"], spreads)
 
 
 def test_discover_bad_input_is_one_line_exit_2(survey_file, tmp_path):
