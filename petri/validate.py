@@ -214,7 +214,7 @@ def _fault_gaps(net: MissionNet) -> list:
 
 
 def validate_mission(net: MissionNet, max_states: Optional[int] = None, *,
-                     max_memory: Optional[int] = None) -> Report:
+                     max_memory: Optional[int] = None, **_explorer_limits) -> Report:
     """Prove a mission net: the state class graph of its time Petri net
     (:mod:`petri.stateclass`), the semantics the supervisor runs.
 
@@ -234,7 +234,8 @@ def validate_mission(net: MissionNet, max_states: Optional[int] = None, *,
     max_memory : int, optional (keyword)
         A memory budget in bytes: the search stops (``incomplete``) before the classes it
         keeps would take more, at an estimated size per class (its marking and its firing
-        domain's matrix).
+        domain's matrix). Other keywords (the P/T explorer's limits) are accepted and
+        have no meaning here.
     """
     defects: list[Defect] = []
     for t in net.transitions.values():
