@@ -32,7 +32,8 @@ interpolant plus ``c_i``):
 
 3 and 4 give a unique fixed point in ``W`` for each choice of the errors, attracting every
 start of ``W`` at least by the factor ``max |g'(W)|`` per lap (Banach). The certified
-*lap factor* is the enclosure of ``|g'|`` at that fixed point; the *capture radius* is the
+*lap factor* is the enclosure of ``|g'|`` within a grid cell of that fixed point (so that it
+also holds finite-difference estimates with steps up to a cell); the *capture radius* is the
 largest ``r`` such that, from anywhere within ``r`` of any zone of the cycle (a box of half-side
 ``r``, which holds the disc), flying the cycle's legs from that zone lands in ``W``.
 
@@ -480,6 +481,7 @@ class _Intervals:
         coarse = 8.0 * fine
         side = leg.going
         state = "arming"
+        armed_maybe, chain = False, True  # the detector may have armed; monotone since then
         start_cross = None
         pos, stack = 0.0, []
         while True:
@@ -524,16 +526,25 @@ class _Intervals:
                             f"the isobath {D:g} m")
             if state == "arming":
                 if f.ub() < -h:
-                    state = "near"
-                elif slope.ub() < 0.0:
-                    continue  # moving strictly towards the near side: no early firing
-                elif splittable:
-                    split()
-                    continue
+                    state = "near"  # armed for every start by here
                 else:
-                    raise _Fail(NO_BOUNCE, f"{name}: cannot show that the detector arms near "
-                                f"{where} (the depth does not clearly leave the isobath "
-                                f"{D:g} m)")
+                    # Before the detector may have armed nothing can fire. After it may have,
+                    # a piece where the depth may be beyond the isobath is safe only if the
+                    # depth has moved strictly towards the near side ever since.
+                    may_arm = f.lb() < -h
+                    monotone = slope.ub() < 0.0
+                    before = chain if armed_maybe else True
+                    if (armed_maybe or may_arm) and f.ub() >= 0.0 and not (monotone and before):
+                        if splittable:
+                            split()
+                            continue
+                        raise _Fail(NO_BOUNCE, f"{name}: cannot show that the detector arms "
+                                    f"near {where} (the depth does not clearly leave the "
+                                    f"isobath {D:g} m)")
+                    if armed_maybe or may_arm:
+                        chain = before and monotone
+                        armed_maybe = True
+                    continue
             if state == "near":
                 if f.ub() < 0.0:
                     continue
@@ -798,7 +809,7 @@ class _Intervals:
             try:
                 return self._check(W, a, force)
             except _Fail as fail:
-                if fail.check != NOT_INSIDE or "off the part" in fail.reason:
+                if fail.check != NOT_INSIDE:
                     raise
                 last = fail
         raise last
@@ -830,9 +841,14 @@ class Certificate:
     id : str
     certified : bool
     lap_factor : (float, float) or None
-        Enclosure of ``|dG|`` at the fixed point (for every error within the bounds).
+        Enclosure of ``|dG|`` within one grid cell of the fixed point (for every error within
+        the bounds): it holds the lap factor and every finite-difference estimate of it with a
+        step up to a cell.
+    lap_factor_at_fixed_point : (float, float) or None
+        The tighter enclosure of ``|dG|`` at the fixed point itself.
     derivative : (float, float) or None
-        Enclosure of the signed ``dG`` there (negative: the error changes side each lap).
+        Enclosure of the signed ``dG`` within a cell of the fixed point (negative: the error
+        changes side each lap).
     contraction : float or None
         ``max |dG|`` over the whole certified region: the worst rate of convergence.
     capture_radius : float or None
@@ -853,6 +869,7 @@ class Certificate:
     id: str
     certified: bool
     lap_factor: Optional[tuple] = None
+    lap_factor_at_fixed_point: Optional[tuple] = None
     derivative: Optional[tuple] = None
     contraction: Optional[float] = None
     capture_radius: Optional[float] = None
@@ -869,6 +886,9 @@ class Certificate:
         return {"id": self.id, "certified": self.certified,
                 "lap_factor": None if self.lap_factor is None else
                 [_down(self.lap_factor[0]), _up(self.lap_factor[1])],
+                "lap_factor_at_fixed_point": None if self.lap_factor_at_fixed_point is None
+                else [_down(self.lap_factor_at_fixed_point[0]),
+                      _up(self.lap_factor_at_fixed_point[1])],
                 "derivative": None if self.derivative is None else
                 [_down(self.derivative[0]), _up(self.derivative[1])],
                 "contraction": None if self.contraction is None else _up(self.contraction),
@@ -1033,44 +1053,60 @@ def _search(iv: _Intervals, cert: Certificate, grid: BottomGrid, model: CycleMod
                 best, lo = (mid, result), mid
             else:
                 hi = mid
-    rho, (dg_region, a) = best
+    rho, (dg_region, a, _) = best
     # shrink onto the fixed points: W <- g(W), the lap factor there
     W = I(-rho, rho)
     smallest = dg_region
     for k in range(10):
-        try:
-            dg, image, _ = iv.check(W, a)
-        except _Fail:
+        ok, result = _try(iv, W, a)
+        if not ok:
             break
+        dg, image = result[0], result[2]
         smallest = dg
         if image.diam() > 0.97 * W.diam():
             break
         W = image
-    lo, hi = smallest.lb(), smallest.ub()
+    # g' within a cell of the fixed points: the secant slopes of finite differences with steps
+    # up to a cell lie in it too (mean value), even across the interpolant's cell edges
+    near = I(W.lb() - grid.cell, W.ub() + grid.cell) & I(-rho, rho)
+    try:
+        dg_near, _, _ = iv.region(near, a)
+    except _Fail:
+        dg_near = dg_region
+    dg_near = dg_near | smallest
     cert.certified = True
-    cert.derivative = (lo, hi)
-    cert.lap_factor = (0.0 if lo <= 0.0 <= hi else min(abs(lo), abs(hi)), max(abs(lo), abs(hi)))
+    cert.derivative = (dg_near.lb(), dg_near.ub())
+    cert.lap_factor = _magnitude(dg_near)
+    cert.lap_factor_at_fixed_point = _magnitude(smallest)
     cert.contraction = max(abs(dg_region.lb()), abs(dg_region.ub()))
     cert.section_radius = rho
     cert.capture_radius = _capture(iv, model, points, rho, a)
     return cert
 
 
-def _try(iv: _Intervals, rho: float):
-    """Certify the region ``[-rho, rho]``: (True, (g'(W), a)) or (False, _Fail).
+def _magnitude(dg) -> tuple:
+    """The enclosure of ``|x|`` for ``x`` in the interval ``dg``."""
+    lo, hi = dg.lb(), dg.ub()
+    return (0.0 if lo <= 0.0 <= hi else min(abs(lo), abs(hi)), max(abs(lo), abs(hi)))
+
+
+def _try(iv: _Intervals, rho, a: Optional[float] = None):
+    """Certify the region ``[-rho, rho]`` (or the interval ``rho``): (True, (g'(W), a,
+    image)) or (False, _Fail).
 
     ``a`` is the half-length of the section's neighbourhood along the last heading: as short
     as the isobath's slant, the depth error and half a cell need, longer when the isobath or
     the lap's end is not inside it.
     """
     I = iv.I
-    W = I(-rho, rho)
-    a = iv.section_reach(rho)
+    W = I(-rho, rho) if isinstance(rho, float) else rho
+    if a is None:
+        a = iv.section_reach(max(abs(W.lb()), abs(W.ub())))
     last = None
     for _ in range(4):
         try:
-            dg, _, sig = iv.check(W, a)
-            return True, (dg, a)
+            dg, image, sig = iv.check(W, a)
+            return True, (dg, a, image)
         except _Fail as fail:
             last = fail
             if (fail.check == NOT_INSIDE and "off the part" in fail.reason) or \

@@ -211,10 +211,16 @@ def test_certified_lap_factor_brackets_finite_differences(certified, parabola_bo
 
 def test_exact_certificate_is_tight(triangle, parabola_bottom):
     cert = certify_cycle(triangle, "tri", parabola_bottom)
-    fd, _ = independent_factor(parabola_bottom, TRI_LEGS, (-17.0, 33.0))
-    lo, hi = cert.derivative
-    assert cert.certified and lo - 1e-6 <= fd <= hi + 1e-6
-    assert hi - lo < 1e-3  # no errors: the enclosure is narrow
+    assert cert.certified
+    lo, hi = cert.lap_factor_at_fixed_point
+    fd, _ = independent_factor(parabola_bottom, TRI_LEGS, (-17.0, 33.0), eps=0.002)
+    assert lo - 1e-6 <= abs(fd) <= hi + 1e-6
+    assert hi - lo < 1e-4  # no errors: the enclosure at the fixed point is narrow
+    # finite differences with steps up to a cell (1 m) fall in the reported lap factor
+    lo, hi = cert.lap_factor
+    for eps in (0.01, 0.1, 0.5, 0.9):
+        fd, _ = independent_factor(parabola_bottom, TRI_LEGS, (-17.0, 33.0), eps=eps)
+        assert lo - 1e-6 <= abs(fd) <= hi + 1e-6, (eps, fd, (lo, hi))
 
 
 def separable(e, n):
