@@ -329,9 +329,7 @@ def open_executor(scheduler: Optional[str] = None, workers: Optional[int] = None
                                     f"{type(exc).__name__}: {exc}") from None
             client = Client(cluster, set_as_default=False)
         else:
-            if not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
-                raise ExecutorError(f"scheduler address must look like tcp://HOST:PORT, "
-                                    f"not {scheduler!r}")
+            scheduler = _reachable(scheduler, timeout)
             try:
                 client = Client(scheduler, timeout=f"{timeout}s", set_as_default=False)
             except (OSError, TimeoutError) as exc:
@@ -344,6 +342,31 @@ def open_executor(scheduler: Optional[str] = None, workers: Optional[int] = None
             client.close()
             if cluster is not None:
                 cluster.close()
+
+
+def _reachable(address: str, timeout: float) -> str:
+    """``address`` as ``tcp://HOST:PORT`` once something listens there (a refused connection
+    is said at once, not after Dask's retries)."""
+    import socket
+    from urllib.parse import urlsplit
+
+    given = address
+    if "://" not in address:
+        address = "tcp://" + address
+    parts = urlsplit(address)
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host = port = None
+    if parts.scheme != "tcp" or not host or not port:
+        raise ExecutorError(f"scheduler address must look like tcp://HOST:PORT, not "
+                            f"{given!r}")
+    try:
+        socket.create_connection((host, port), timeout=min(timeout, 10.0)).close()
+    except OSError as exc:
+        raise ExecutorError(f"cannot reach the dask scheduler at {address}: "
+                            f"{exc.strerror or exc}") from None
+    return address
 
 
 def add_executor_options(parser: argparse.ArgumentParser) -> None:
