@@ -570,6 +570,20 @@ class ParameterFile:
     pd: Optional[HeadingPD] = None
     source: str = ""
 
+    def adapter_settings(self) -> dict:
+        """What the Folaga's ROS adapter takes from the file (:class:`vehicles.folaga.
+        FolagaConfig` fields): ``max_speed`` (the steady speed at full thrust,
+        ``sqrt(p1 / p2)``, which maps a commanded speed to a thrust) and, when the file has
+        them, the PD gains ``kp`` and ``kd``.
+
+        >>> ParameterFile(FolagaParams(p1=0.2, p2=0.8)).adapter_settings()
+        {'max_speed': 0.5}
+        """
+        out = {"max_speed": self.params.max_speed}
+        if self.pd is not None:
+            out.update(kp=self.pd.kp, kd=self.pd.kd)
+        return out
+
 
 def read_parameter_file(path) -> ParameterFile:
     """Read a parameter file (YAML, written by ``gozone identify`` or by hand)::
