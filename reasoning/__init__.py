@@ -8,8 +8,11 @@
 Stages, one module each: :mod:`~reasoning.yamlnodes` (safe YAML with lines),
 :mod:`~reasoning.loader` (validation into :mod:`~reasoning.mission`),
 :mod:`~reasoning.compiler` (Prolog text), :mod:`~reasoning.engine` (janus),
-:mod:`~reasoning.query` (the query language), :mod:`~reasoning.planner` and
-:mod:`~reasoning.plan`.
+:mod:`~reasoning.query` (the query language), :mod:`~reasoning.planner` (with
+:mod:`~reasoning.ordering`, the heuristic order of many items) and :mod:`~reasoning.plan`.
+Beside them: :mod:`~reasoning.limits` (the bounds of every number),
+:mod:`~reasoning.analysis` (what ``gozone check`` warns about) and :mod:`~reasoning.cache`
+(the compiled-mission cache: ``open_reasoner(path)``).
 """
 
 from .errors import GozoneError, MissionError, NoRoute, QueryError

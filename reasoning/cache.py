@@ -207,7 +207,8 @@ class _CachedMission(Mission):
     @property
     def steps(self):
         """Every direct move, legs first then transitions (see :attr:`Mission.steps`)."""
-        return self._all_steps
+        steps = self.__dict__.get("_all_steps")  # absent after dataclasses.replace()
+        return Mission.steps.fget(self) if steps is None else steps
 
     def __reduce__(self):
         fields = {f: getattr(self, f) for f in self.__dataclass_fields__}
