@@ -40,7 +40,9 @@ successive observation times ``t``, less the time under manual control
 Faults. With the echosounder (always) and the compass (when ``"compass"`` is in ``sensors``), no
 fresh reading for ``safety.sensor_timeout`` s of mission time fires the step's lost-sensor fault:
 a missing reading (None, NaN, negative) and a frozen one (the very same value again) are not
-fresh. Water shallower than ``safety.min_depth``, confirmed by ``detection.confirm`` readings,
+fresh. Only fresh echosounder readings reach the isobath detectors and the shallow-water
+count: the same reading handed twice (a frozen sensor, an adapter polling one sample again)
+confirms nothing. Water shallower than ``safety.min_depth``, confirmed by ``detection.confirm`` readings,
 fires the shallow fault; mission time beyond ``safety.max_duration`` the endurance fault. The
 faults are transitions of the net, from every step place.
 
@@ -477,11 +479,12 @@ class Supervisor:
         self.time += dt
         depth = _usable(obs.depth) if valid else None
         heading = _usable_heading(obs.heading) if valid else None
-        self._watch["echosounder"].feed(self.time, depth)
+        if not self._watch["echosounder"].feed(self.time, depth):
+            depth = None  # a repeated reading is no new sample: it neither counts nor resets
         if "compass" in self._watch:
             self._watch["compass"].feed(self.time, heading)
         shallow = self._shallow.feed(depth)
-        holds = self._sense(depth if valid else None, valid)
+        holds = self._sense(depth, valid)
         self._run(holds, shallow, obs_t, valid)
         return self._command
 

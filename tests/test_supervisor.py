@@ -59,7 +59,8 @@ def test_crossing_needs_arming_then_confirmed_readings():
     net = hand_net([{"from": "a", "to": "b", "heading": 0.0,
                      "until": {"crosses": 2.0, "going": "deeper"}}], confirm=3)
     # starts beyond the isobath (just bounced on it), comes back, then crosses for real
-    series = [2.5, 2.4, 2.2, 2.0, 1.85, 1.8, 1.8, 1.9, 2.05, 2.1, 2.2, 2.3]
+    # (contract: a reading equal to the one before is no new sample, so no repeats here)
+    series = [2.5, 2.4, 2.2, 2.0, 1.85, 1.8, 1.75, 1.9, 2.05, 2.1, 2.2, 2.3]
     sup = Supervisor(net)
     for i, d in enumerate(series):
         sup.step(Observation(t=float(i), depth=d))
@@ -72,15 +73,17 @@ def test_spikes_dropouts_and_nan_never_fire():
     net = hand_net([{"from": "a", "to": "b", "heading": 0.0, "timeout": 1000.0,
                      "until": {"crosses": 2.0, "going": "deeper"}}], confirm=3)
     sup = Supervisor(net)
-    readings = [1.5] * 5 + [9.9, 1.5, 1.5, None, 9.9, 9.9, float("nan"), 1.5, 1.5] * 5
+    readings = [1.5, 1.45, 1.4, 1.35, 1.3] + [9.9, 1.5, 1.5, None, 9.9, 9.9, float("nan"),
+                                               1.5, 1.5] * 5
     for i, d in enumerate(readings):
         sup.step(Observation(t=float(i), depth=d))
     assert [f["transition"] for f in sup.fired] == ["arm_1"]
     sup.step(Observation(t=100.0, depth=2.1))
     sup.step(Observation(t=101.0, depth=None))  # a dropout inside the confirmation
-    sup.step(Observation(t=102.0, depth=2.1))
+    sup.step(Observation(t=102.0, depth=2.12))
+    sup.step(Observation(t=102.5, depth=2.12))  # the same reading again confirms nothing
     assert not sup.done
-    sup.step(Observation(t=103.0, depth=2.1))
+    sup.step(Observation(t=103.0, depth=2.14))
     assert sup.done and sup.fired[-1]["t"] == 103.0
 
 
