@@ -262,3 +262,14 @@ def test_tina_export_read_back_has_validations_semantics(ty_colo, query):
         seen, edges = brute.explore(limit=200000)
         assert tuple(x * unit for x in brute_dates(brute, seen, edges)) == pytest.approx(
             (report.duration["min"], report.duration["max"]))
+
+
+def test_an_unrunnable_net_is_bad_input_for_the_command_line(monkeypatch, capsys):
+    from gozone_runtime import cli
+
+    def refuse(args, out):
+        Supervisor(hand_net((5.0, 10.0), (20.0, 20.0)))
+    monkeypatch.setattr(cli, "cmd_validate", refuse)
+    assert cli.main(["validate", str(TY_COLO), "reach c1"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("gozone: error: ") and "ends at 10" in err and "Traceback" not in err
