@@ -1,10 +1,13 @@
 """The supervisor's journal: append-only JSON lines, flushed and fsynced at every record.
 
-The first record (``start``) holds the whole mission net, so that a journal alone is enough to
-resume. Then come ``fire`` records (one per firing: the marking after it, the step's clock,
-the measured durations and, for a simulated vehicle, its checkpoint), ``pause``/``unpause``
-around manual control, ``event`` records (a frozen echosounder, an unset duration) and
-``restart`` when a supervisor resumed the mission.
+The first record (``start``) holds the whole mission net, the sensors the supervisor watched
+and its ``meta`` (a simulation's options), so that a journal alone is enough to resume. Then
+come ``fire`` records (one per firing: the observation's clock ``t``, the mission time
+``time``, the measured durations, the detectors, the abort reason once aborted and, for a
+simulated vehicle, its checkpoint), ``pause``/``unpause`` around manual control, ``event``
+records (clock faults, lost sensors, an unset duration, a vehicle's events) and ``restart``
+when a supervisor resumed the mission. Version 2: a version-1 journal (from before the net's
+clocks and faults) cannot be resumed.
 
 A crash can leave the last line cut short: :func:`read_journal` drops an unparsable *last*
 line (with a note), and refuses one anywhere else.
