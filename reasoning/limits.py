@@ -18,11 +18,12 @@ True
 
 from __future__ import annotations
 
-__all__ = ["MAX_SECONDS", "MAX_COORDINATE", "MIN_SPEED", "MAX_SPEED", "MAX_ISOBATH",
+__all__ = ["MAX_SECONDS", "MIN_SECONDS", "MAX_COORDINATE", "MIN_SPEED", "MAX_SPEED", "MAX_ISOBATH",
            "MAX_TIMEOUT_FACTOR", "MAX_HYSTERESIS", "MAX_CONFIRM", "MAX_LAP_FACTOR", "MAX_LAPS",
            "DEFAULT_MAX_STEPS", "max_route_seconds"]
 
 MAX_SECONDS = 1e9  # any duration: cost, elapsed, default, timeout, sensor_timeout, max_duration
+MIN_SECONDS = 1e-3  # a duration that must be positive (all but cost) is at least this
 MAX_COORDINATE = 1e7  # |east| and |north| in metres: 10,000 km from the origin
 MIN_SPEED = 1e-3  # m/s; slower, a 100 m leg would last more than a day
 MAX_SPEED = 100.0  # m/s

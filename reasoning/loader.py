@@ -156,10 +156,10 @@ class _MissionReader:
         return value
 
     def seconds(self, node: Node, what: str, *, zero: bool = False) -> float:
-        """A duration in seconds: > 0 (>= 0 with ``zero``), at most ``MAX_SECONDS``."""
+        """A duration in seconds: from ``MIN_SECONDS`` (0 with ``zero``) to ``MAX_SECONDS``."""
         if zero:
             return self.number(node, what, at_least=0.0, at_most=L.MAX_SECONDS)
-        return self.number(node, what, above=0.0, at_most=L.MAX_SECONDS)
+        return self.number(node, what, above=0.0, at_least=L.MIN_SECONDS, at_most=L.MAX_SECONDS)
 
     def ident(self, node: Node, what: str) -> str:
         # Names are read as written: a zone called `on` or `no` is a name, not a boolean.

@@ -71,7 +71,8 @@ EXTREMES = [  # (field, value, line of the error, words)
     ("ELAPSED", "1e308", 7, "elapsed"), ("TIMEOUT", "1e300", 8, "timeout"),
     ("DEPTH", "1e308", 9, "crosses"), ("SPEED", "1e-300", 3, "speed"),
     ("SPEED", "1e308", 3, "speed"), ("CX", "1e300", 4, "east"), ("CX", "-5e307", 4, "east"),
-    ("CX", "10000001", 4, "east"),
+    ("CX", "10000001", 4, "east"), ("ELAPSED", "1e-300", 7, "at least 0.001"),
+    ("TIMEOUT", "5e-324", 8, "timeout"),
 ]
 
 
