@@ -388,7 +388,9 @@ def cmd_validate(args, out) -> int:
         if found is None:
             return EXIT_NEGATIVE
         mission, plan = found
-        report = validate_mission(build_mission_net(plan, mission), args.max_states)
+        from petri.explore import default_max_memory
+        report = validate_mission(build_mission_net(plan, mission), args.max_states,
+                                  max_memory=args.max_memory or default_max_memory())
     if args.json:
         out.json(report.to_dict())
     else:

@@ -131,9 +131,9 @@ def validate_net(net, max_states: Optional[int] = None, **limits) -> Report:
     Go-Zone annotations, e.g. read back from our own PNML). ``limits`` (``max_memory``) go
     to the exploration."""
     if isinstance(net, MissionNet):
-        return validate_mission(net, max_states)
+        return validate_mission(net, max_states, **limits)
     if net.annotations.get("gozone_net"):
-        return validate_mission(MissionNet.from_ptnet(net), max_states)
+        return validate_mission(MissionNet.from_ptnet(net), max_states, **limits)
     return validate_ptnet(net, max_states, **limits)
 
 
