@@ -15,7 +15,7 @@ Beside them: :mod:`~reasoning.limits` (the bounds of every number),
 (the compiled-mission cache: ``open_reasoner(path)``).
 """
 
-from .errors import GozoneError, MissionError, NoRoute, QueryError
+from .errors import GozoneError, LimitExceeded, MissionError, NoRoute, QueryError
 from .loader import load_mission, parse_mission
 from .mission import Crosses, Cycle, CycleStability, Elapsed, ElapsedAs, Mission, Safety, Step, Zone
 from .plan import Plan, PlanStep
@@ -24,4 +24,4 @@ from .query import parse_query
 
 __all__ = ["load_mission", "parse_mission", "Reasoner", "Plan", "PlanStep", "Mission", "Zone",
            "Cycle", "Step", "Elapsed", "ElapsedAs", "Crosses", "MissionError", "QueryError",
-           "NoRoute", "GozoneError", "parse_query", "Safety", "CycleStability"]
+           "NoRoute", "GozoneError", "LimitExceeded", "parse_query", "Safety", "CycleStability"]

@@ -9,7 +9,7 @@ and the file's bytes:
 - ``KEY.mission``: the validated :class:`~reasoning.mission.Mission` in ``marshal`` form (plain
   tuples, numbers and strings: nothing there is code), behind a magic line and the SHA-256
   of the rest, which also records the SHA-256 of the facts file;
-- ``KEY.qlf``: the mission's Prolog file (:func:`~reasoning.compiler.compile_mission`, in a
+- ``KEY.HASH.qlf``: the mission's Prolog file (:func:`~reasoning.compiler.compile_mission`, in a
   module named after the key) quick-compiled by SWI-Prolog, which loads it about twenty times
   faster than it consults the same facts. A quick-load file is code: the cache folder is
   trusted as the program itself is (it is the user's own), and the file is only loaded when
@@ -271,7 +271,7 @@ def _module(key: str) -> str:
 def _read_entry(folder: str, key: str, path: str) -> Optional[tuple[Mission, str]]:
     """(mission, quick-load file) of a sound entry, or None (missing; corrupt: removed)."""
     mission_file = os.path.join(folder, key + ".mission")
-    qlf_file = os.path.join(folder, key + ".qlf")
+    qlf_file = None
     try:
         with open(mission_file, "rb") as f:
             blob = f.read()
@@ -284,12 +284,19 @@ def _read_entry(folder: str, key: str, path: str) -> Optional[tuple[Mission, str
         if head != _MAGIC or hashlib.sha256(body).hexdigest().encode() != digest:
             raise ValueError("checksum")
         entry_key, qlf_sha, rows = marshal.loads(body)
+        qlf_file = os.path.join(folder, _qlf_name(key, qlf_sha))
         if entry_key != key or _sha(qlf_file) != qlf_sha:
             raise ValueError("the quick-load file does not match")
         return _mission_from_rows(rows, path), qlf_file
     except Exception:  # corrupt or foreign: ignore it, and make room for a sound one
-        _remove(mission_file, qlf_file)
+        _remove(mission_file, *([qlf_file] if qlf_file else []))
         return None
+
+
+def _qlf_name(key: str, qlf_sha: str) -> str:
+    # Named by its own hash too: racing writers each rename a complete file of their own, and
+    # a .mission file always names the very quick-load file whose hash it checked.
+    return f"{key}.{qlf_sha[:16]}.qlf"
 
 
 def _remove(*paths: str) -> None:
@@ -314,7 +321,8 @@ def _write_entry(folder: str, key: str, mission: Mission) -> str:
         with _lock:
             janus.query_once(_QCOMPILE, {"File": source})  # writes `compiled`, loads the module
         qlf_sha = _sha(compiled)
-        os.replace(compiled, os.path.join(folder, key + ".qlf"))
+        qlf_file = os.path.join(folder, _qlf_name(key, qlf_sha))
+        os.replace(compiled, qlf_file)
     finally:
         _remove(source, compiled)
     body = marshal.dumps((key, qlf_sha, _mission_rows(mission)))
@@ -327,7 +335,7 @@ def _write_entry(folder: str, key: str, mission: Mission) -> str:
     except BaseException:
         _remove(tmp)
         raise
-    return os.path.join(folder, key + ".qlf")
+    return qlf_file
 
 
 def load_cached(path, folder: Optional[str] = None, min_bytes: int = MIN_BYTES):
