@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 
 
@@ -157,17 +158,21 @@ def cmd_campaign(args, out) -> int:
     if found is None:
         return EXIT_NEGATIVE
     mission, plan, setup = found
-    if args.output:
-        try:
-            open(args.output, "a").close()
-        except OSError as exc:
-            raise UsageError(f"{args.output}: cannot write: {exc.strerror or exc}") from None
-        if args.output.lower().endswith(".parquet"):
+    for path in (args.output, args.plot):   # before the runs, not after them
+        if path:
+            existed = os.path.exists(path)
             try:
-                import pyarrow  # noqa: F401
-            except ImportError:
-                raise UsageError(f"{args.output}: writing Parquet needs pyarrow (pip install "
-                                 f"pyarrow), or name a .csv file") from None
+                open(path, "a").close()
+            except OSError as exc:
+                raise UsageError(f"{path}: cannot write: {exc.strerror or exc}") from None
+            if not existed:
+                os.remove(path)
+    if args.output and args.output.lower().endswith(".parquet"):
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise UsageError(f"{args.output}: writing Parquet needs pyarrow (pip install "
+                             f"pyarrow), or name a .csv file") from None
     show = None
     if not args.json and sys.stderr.isatty():
         show = progress_bar(sys.stderr)

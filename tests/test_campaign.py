@@ -166,17 +166,29 @@ def test_a_failed_run_flies_again_the_same():
     assert again == row and len(report.trajectory) > 10
 
 
-def test_campaign_usage_errors(capsys):
+def test_the_plot_draws_the_failed_runs(tmp_path):
+    from gozone_runtime.campaign_plot import plot_campaign
+    from reasoning import load_mission
+
+    setup = _setup("reach c1")
+    spec = CampaignSpec(noise=(0.1, 0.1), dropout=(0.3, 0.3), offset=(25.0, 25.0))
+    rows = run_campaign(setup, spec, 6, 5, SequentialExecutor())
+    assert any(r["status"] != "done" for r in rows)
+    out = plot_campaign(tmp_path / "c.png", load_mission(MISSION), setup, rows, summarize(rows))
+    assert Path(out).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_campaign_usage_errors(capsys, tmp_path):
     for args in (["--noise", "0.3:0.1"], ["--dropout", "0:2"], ["--model", "riptide"],
                  ["--fault", "sonar@1"], ["--workers", "0"],
                  ["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"],
-                 ["--params", "p.yaml"]):
+                 ["--params", "p.yaml"], ["--plot", "/nonexistent/dir/c.png"]):
         code = main(["campaign", MISSION, QUERY, "--runs", "3", *args])
         err = capsys.readouterr().err
         assert code == 2, args
         assert err.startswith("gozone: error: ") and err.count("\n") == 1, err
-    code = main(["campaign", MISSION, QUERY, "--runs", "2", "-o", "x.parquet", "--workers",
-                 "1"])
+    code = main(["campaign", MISSION, QUERY, "--runs", "2", "-o", str(tmp_path / "x.parquet"),
+                 "--workers", "1"])
     err = capsys.readouterr().err
     try:
         import pyarrow  # noqa: F401
