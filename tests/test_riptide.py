@@ -787,13 +787,13 @@ def test_a_reading_counts_once():
 
 
 def test_a_spike_seen_once_fires_no_crossing():
-    """One spike of the sounder, then nothing new for four polls: the supervisor (confirm: 3)
-    sees it once and does not fire the crossing. Handed four times -- what observe() did
-    before -- the same spike fires it: the test can fail."""
+    """One spike of the sounder, then nothing new for four polls: observe() hands it once
+    (it used to hand it at every poll), and the supervisor (confirm: 3), armed, does not fire
+    the crossing. (The supervisor also takes an exact repeat for no fresh reading: two
+    defences.)"""
     from petri.mission_net import build_mission_net
     from reasoning import Reasoner, load_mission
     from gozone_runtime.supervisor import Supervisor
-    from vehicles.protocol import Observation
 
     mission_text = """gozone: 1
 name: pond
@@ -825,21 +825,21 @@ cycles:
     bridge = RiptideBridge(tr, clock=lambda: float(next(clock)) * 0.5)
     seen = []
     try:
+        # (values vary a little, as real ones do: the supervisor takes a value repeated
+        # exactly for safety.sensor_timeout for a frozen sensor)
         for k in range(8):   # shallow water, a reading each poll
-            tr.feed(NAV_DEPTH=0.0, NAV_ALTITUDE=2.0, NAV_HEADING=90.0)
+            tr.feed(NAV_DEPTH=0.0, NAV_ALTITUDE=2.0 + 0.01 * (k % 2), NAV_HEADING=90.0 + k)
             seen.append(bridge.observe())
-        tr.feed(NAV_DEPTH=0.0, NAV_ALTITUDE=9.0, NAV_HEADING=90.0)  # one spike
+        tr.feed(NAV_DEPTH=0.0, NAV_ALTITUDE=9.0, NAV_HEADING=98.0)  # one spike
         seen.append(bridge.observe())
         for k in range(4):   # four polls, nothing new from the sounder
-            tr.feed(NAV_HEADING=90.0)
+            tr.feed(NAV_HEADING=99.0 + k)
             seen.append(bridge.observe())
     finally:
         bridge.close()
-    assert [o.depth for o in seen].count(9.0) == 1
-    assert not any(t.startswith("arrive") for t in fly(seen))
-    stale = [Observation(t=o.t, depth=9.0 if o.depth is None and k > 8 else o.depth,
-                         heading=o.heading) for k, o in enumerate(seen)]
-    assert any(t.startswith("arrive") for t in fly(stale))
+    assert [o.depth for o in seen].count(9.0) == 1  # (observe() used to hand it 5 times)
+    fired = fly(seen)
+    assert "arm_1" in fired and not any(t.startswith("arrive") for t in fired), fired
 
 
 def test_stale_nav_stops_the_riptide(tmp_path):

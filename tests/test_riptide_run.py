@@ -57,12 +57,34 @@ def final_invocation(pokes) -> dict:
     return {q["var"]: q["value"] for q in pokes if q["invocation"] == last}
 
 
+def live(seconds, every=0.2, deeper=0.0):
+    """Scenario steps of a live vehicle for ``seconds``: NAV values that change a little at
+    each report, as real sensors' do (the supervisor takes a value repeated exactly for
+    ``safety.sensor_timeout`` for a frozen sensor); the bottom goes ``deeper`` m a second."""
+    steps = []
+    for k in range(round(seconds / every)):
+        steps.append({"publish": {"NAV_HEADING": 90.0 + 0.1 * (k % 3), "NAV_DEPTH": 1.0,
+                                  "NAV_ALTITUDE": 2.0 + 0.01 * (k % 4)
+                                  + deeper * k * every}})
+        steps.append({"stream": every})
+    return steps
+
+
+# the first leg ends on an isobath: the readings must reach the supervisor, each once
+CROSSING = MISSION.replace("until: {elapsed: 1.5}}", "until: {crosses: 3.5, going: deeper}}",
+                           1)
+
+
 def test_run_on_the_riptide_through_the_moos_tools(tmp_path):
-    env = tools_env(tmp_path, FAKE_UXMS_VALUES="NAV_HEADING=90,NAV_DEPTH=1.5,NAV_ALTITUDE=3.25")
-    p, doc, journal = gozone_run(tmp_path, MISSION, "reach c", env)
+    assert "crosses: 3.5" in CROSSING
+    # water depth 3.0 m, going deeper by 0.25 m/s: armed (3 readings short of 3.4 m), then
+    # 3.5 m after 2 s, confirmed by 3 more
+    scenario = {"interval": 0.1, "then": "stream", "steps": live(30.0, deeper=0.25)}
+    env = tools_env(tmp_path, FAKE_UXMS_SCENARIO_JSON=json.dumps(scenario))
+    p, doc, journal = gozone_run(tmp_path, CROSSING, "reach c", env)
     assert p.returncode == 0, p.stderr
     assert doc["status"] == "done" and doc["vehicle"] == "riptide"
-    assert [f["transition"] for f in doc["fired"]] == ["arrive_1", "arrive_2"]
+    assert [f["transition"] for f in doc["fired"]] == ["arm_1", "arrive_1", "arrive_2"]
     pokes = poke_log(tmp_path)
     headings = [q["value"] for q in pokes if q["var"] == "DESIRED_HEADING"]
     assert 90.0 in headings and 0.0 in headings  # the two legs' headings were commanded
@@ -87,12 +109,11 @@ def test_riptide_manual_override_then_stale_nav_aborts(tmp_path):
     sensor, the final stop goes out in full, and every event is in the journal (the failed
     pokes one by one)."""
     scenario = {"interval": 0.1, "then": "stream", "steps": [
-        {"publish": {"NAV_HEADING": 90.0, "NAV_DEPTH": 1.0, "NAV_ALTITUDE": 2.0}},
-        {"stream": 1.5},
+        *live(1.5),
         {"publish": {"MOOS_MANUAL_OVERIDE": "true"}},
-        {"stream": 2.0},
+        *live(2.0),
         {"publish": {"MOOS_MANUAL_OVERIDE": "false"}},
-        {"stream": 2.0},
+        *live(2.0),
         {"freeze": ["NAV_HEADING", "NAV_DEPTH", "NAV_ALTITUDE"]},
     ]}
     env = tools_env(tmp_path, FAKE_UXMS_SCENARIO_JSON=json.dumps(scenario),
@@ -102,6 +123,7 @@ def test_riptide_manual_override_then_stale_nav_aborts(tmp_path):
     assert doc["status"] == "aborted" and doc["fired"][-1]["to"] == "abort", doc["fired"]
     reasons = [r.get("abort_reason") for r in journal if r.get("kind") == "fire"]
     assert reasons[-1] in ("echosounder_lost", "compass_lost"), reasons
+    lost_at = doc["fired"][-1]["t"]
     assert 1.5 <= doc["paused"] <= 2.5, doc["paused"]
     events = [r for r in journal if r.get("kind") == "event"]
 
@@ -116,6 +138,7 @@ def test_riptide_manual_override_then_stale_nav_aborts(tmp_path):
     frozen = when("riptide_uxms_started")[0] + 1.5 + 2.0 + 2.0
     speeds = sorted((q for q in pokes if q["applied"] and q["var"] == "DESIRED_SPEED"),
                     key=lambda q: q["t"])
+    assert frozen + 2.0 - 0.5 < lost_at < frozen + 2.0 + 1.0, (frozen, lost_at)  # that loss
     stop = next(q for q in speeds if q["t"] > frozen and q["value"] == 0.0)
     assert stop["t"] - frozen <= 2.0 + 1.0, stop["t"] - frozen
     assert all(q["value"] == 0.0 for q in speeds if q["t"] >= stop["t"])

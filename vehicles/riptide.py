@@ -1209,11 +1209,11 @@ class RiptideBridge:
         out[DESIRED_DEPTH] = depth
         return out
 
-    def advance(self, seconds: float) -> Observation:
-        """Let ``seconds`` of real time pass (the run loop's wait), then observe."""
+    def advance(self, seconds: float) -> None:
+        """Let ``seconds`` of real time pass (the run loop's wait). It does not observe: a
+        reading counts once, and the run loop's next :meth:`observe` must get it."""
         if seconds > 0:
             time.sleep(seconds)
-        return self.observe()
 
     # --- state --------------------------------------------------------------------------
     @property
@@ -1242,7 +1242,7 @@ class RiptideBridge:
         with self._lock:
             self._refresh(time.monotonic())
             now = time.monotonic()
-            ages = {v: round(now - t, 3) for v, (_, t) in self._latest.items()}
+            ages = {v: round(now - rec[1], 3) for v, rec in self._latest.items()}
             out = {"posts": self.posts, "post_errors": self.post_errors,
                    "stale": sorted(self._stale), "stale_events": self.stale_events,
                    "lost": sorted(self._lost), "manual": self._manual,
