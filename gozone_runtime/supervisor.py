@@ -438,10 +438,13 @@ class Supervisor:
             if d >= 0.0:
                 return d, True
         if d < 0.0:
-            self._event("clock_backwards", f"the clock went back {-d:g} s (to {t:g}); mission "
-                        "time goes on by one observation period")
+            if self._clock_fault != "backwards":  # once per episode: no journal flood
+                self._clock_fault = "backwards"
+                self._event("clock_backwards", f"the clock went back {-d:g} s (to {t:g}); "
+                            "mission time goes on by one observation period")
             return self._increment(), True
         if d > self.max_gap + credited:
+            self._clock_fault = "jump"
             self._event("clock_jump", f"the clock jumped {d:g} s forward (to {t:g}); mission "
                         "time goes on by one observation period")
             return self._increment(), True
