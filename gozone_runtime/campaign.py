@@ -259,11 +259,22 @@ def fly(setup: Setup, conditions: dict, *, keep_trajectory: bool = False):
     firings, laps, and per zone the last arrival and the last lap-over-lap spread).
 
     With ``keep_trajectory`` returns ``(row, report)`` (for drawing a failed run's track).
+    A run that raises (a bug) is the row of status ``error``, its cause the exception.
     """
     from .simulate import simulate
 
     options = sim_options(setup, conditions, record_every=5 if keep_trajectory else 100000)
-    report = simulate(setup.net, setup.start, setup.bathymetry, options, t_max=setup.t_max)
+    try:
+        report = simulate(setup.net, setup.start, setup.bathymetry, options, t_max=setup.t_max)
+    except Exception as exc:
+        if keep_trajectory:
+            raise
+        # a bug met by one run must not cost the campaign its other runs: the row says it,
+        # and the command's exit code too
+        row = dict(conditions)
+        row.update(status="error", cause=f"{type(exc).__name__}: {exc}", sim_time=0.0,
+                   firings=0, laps=0, arrivals={})
+        return row
     row = dict(conditions)
     row.update(status=report.status, cause=_cause(report, setup.net),
                sim_time=round(float(report.sim_time), 6), firings=len(report.fired),

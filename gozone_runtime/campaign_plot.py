@@ -33,7 +33,7 @@ def plot_campaign(path, mission, setup, rows: Sequence[dict], summary: dict) -> 
     ax = fig.add_subplot(grid[:, 0])
     filled = setup.bathymetry.draw(ax, highlight=_isobaths(setup.net))
     fig.colorbar(filled, ax=ax, shrink=0.6, label="depth (m)")
-    failed = [r for r in rows if r["status"] != "done"]
+    failed = [r for r in rows if r["status"] not in ("done", "error")]
     # red is left to the isobaths
     colours = {"aborted": "darkorange", "grounded": "black", "timeout": "tab:purple"}
     for r in failed[:MAX_TRACKS]:

@@ -147,7 +147,7 @@ def cmd_campaign(args, out) -> int:
     import time
 
     from .campaign import CampaignSpec, progress_bar, run_campaign, summarize, write_rows
-    from .cli import EXIT_NEGATIVE, EXIT_OK, UsageError
+    from .cli import EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, UsageError
     from .executor import open_executor_from_args
 
     spec = CampaignSpec(noise=args.noise, dropout=args.dropout, spikes=args.spikes,
@@ -206,6 +206,7 @@ def cmd_campaign(args, out) -> int:
                 from None
         doc["plot"] = args.plot
         extra.append(f"plot: {args.plot}")
+    errors = summary["statuses"].get("error", 0)
     if args.json:
         out.json(doc)
     else:
@@ -213,6 +214,11 @@ def cmd_campaign(args, out) -> int:
             out.text(line)
         for line in extra:
             out.text(line)
+    if errors:
+        sys.stderr.write(f"gozone: error: internal error in {errors} of {args.runs} runs "
+                         f"(status error in the rows; GOZONE_DEBUG=1 gozone simulate with a "
+                         f"row's conditions shows the traceback)\n")
+        return EXIT_INTERNAL
     return EXIT_OK
 
 

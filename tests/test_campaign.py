@@ -166,6 +166,16 @@ def test_a_failed_run_flies_again_the_same():
     assert again == row and len(report.trajectory) > 10
 
 
+def test_a_run_that_raises_is_a_row_not_the_end_of_the_campaign():
+    setup = _setup("reach c1")
+    broken = Setup(None, setup.start, setup.bathymetry)       # no net: simulate() raises
+    rows = run_campaign(broken, CampaignSpec(), 3, 0, SequentialExecutor())
+    assert [r["status"] for r in rows] == ["error"] * 3
+    assert rows[0]["cause"].startswith("AttributeError")
+    s = summarize(rows)
+    assert s["success"]["count"] == 0 and s["statuses"] == {"error": 3}
+
+
 def test_the_plot_draws_the_failed_runs(tmp_path):
     from gozone_runtime.campaign_plot import plot_campaign
     from reasoning import load_mission
