@@ -273,3 +273,41 @@ def test_an_unrunnable_net_is_bad_input_for_the_command_line(monkeypatch, capsys
     assert cli.main(["validate", str(TY_COLO), "reach c1"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("gozone: error: ") and "ends at 10" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("seed", range(15))
+def test_random_plans_bounds_match_the_supervisor(seed):
+    """Seeded random plans of timed, isobath and measured steps: validation's bounds, the
+    plan's own arithmetic and the supervisor driven at the windows' ends agree."""
+    import random
+    from types import SimpleNamespace
+    rng = random.Random(seed)
+    zones = [f"z{k}" for k in range(7)]
+    steps = []
+    for k in range(rng.randint(1, 5)):
+        kind = rng.choice(["elapsed", "crosses", "elapsed_as"] if k else ["elapsed", "crosses"])
+        if kind == "elapsed":
+            until = {"elapsed": float(rng.randint(1, 40))}
+        elif kind == "crosses":
+            until = {"crosses": rng.choice([1.0, 1.5, 2.0]),
+                     "going": rng.choice(["deeper", "shallower", None])}
+            if until["going"] is None:
+                del until["going"]
+        else:
+            j = rng.randrange(k)
+            until = {"elapsed_as": [zones[j], zones[j + 1]]}
+        steps.append({"from": zones[k], "to": zones[k + 1], "kind": "leg", "cycle": None,
+                      "lap": None, "heading": float(rng.randrange(0, 360, 10)),
+                      "cost": float(rng.randint(2, 30)), "until": until})
+    plan = Plan.from_dict({"query": "random", "start": "z0", "steps": steps})
+    factor = rng.choice([1.5, 2.0, 3.0])
+    net = build_mission_net(plan, speed=1.0, hysteresis=0.1, confirm=2, timeout_factor=factor)
+    report = validate_mission(net)
+    assert report.status == "ok", report.text()
+    mission = SimpleNamespace(timeout_factor=factor)
+    for late, bound in ((False, "min"), (True, "max")):
+        durations = plan_windows(plan, mission, late)
+        sup = fly(net, durations, 2)
+        assert sup.done, (seed, late, sup.fired[-3:])
+        assert sup.fired[-1]["time"] == pytest.approx(sum(durations), abs=1e-6)
+        assert report.duration[bound] == pytest.approx(sum(durations), abs=1e-6)
