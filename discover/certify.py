@@ -484,6 +484,7 @@ class _Intervals:
         armed_maybe, chain = False, True  # the detector may have armed; monotone since then
         start_cross = None
         pos, stack = 0.0, []
+        length = [coarse]
         while True:
             if stack:
                 s0, s1 = stack.pop()
@@ -491,18 +492,27 @@ class _Intervals:
                 if pos >= max_distance:
                     raise _Fail(NO_BOUNCE, f"{name}: no crossing of the isobath {D:g} m within "
                                 f"{max_distance:.0f} m")
-                s0, s1 = pos, pos + coarse
+                s0, s1 = pos, min(pos + length[0], max_distance)
                 pos = s1
+                if state == "near":  # armed, far from the isobath: longer pieces
+                    length[0] = min(2.0 * length[0], 16.0 * coarse)
             splittable = s1 - s0 > fine * 1.000001
 
             def split():
                 mid = 0.5 * (s0 + s1)
                 stack.append((mid, s1))
                 stack.append((s0, mid))
+                length[0] = coarse  # something is near: back to short pieces
 
             S = I(s0, s1)
             bx, by = X[0] + S * u[0], X[1] + S * u[1]
-            d, gx, gy = self.encl(bx, by, name)
+            try:
+                d, gx, gy = self.encl(bx, by, name)
+            except _Fail:
+                if splittable:  # a long piece may reach past the crossing, off the grid
+                    split()
+                    continue
+                raise
             dc = d + C
             where = f"({bx.mid():.1f}, {by.mid():.1f})"
             if side == 0:  # either way: the side the start is surely on arms the detector
