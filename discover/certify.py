@@ -1083,6 +1083,9 @@ def _search(iv: _Intervals, cert: Certificate, grid: BottomGrid, model: CycleMod
         dg_near, _, _ = iv.region(near, a)
     except _Fail:
         dg_near = dg_region
+    dg_near = dg_near & dg_region  # both enclose g' there (near lies in the region)
+    if dg_near.is_empty():  # pragma: no cover - they enclose the same values
+        dg_near = dg_region
     dg_near = dg_near | smallest
     cert.certified = True
     cert.derivative = (dg_near.lb(), dg_near.ub())
