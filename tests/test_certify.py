@@ -309,7 +309,7 @@ def test_unknown_ground_before_the_isobath_is_no_bounce(triangle, parabola_botto
     z[(np.abs(gx - 0.0) < 1.5) & (gy > 45) & (gy < 55)] = np.nan  # on the way a -> b
     grid = BottomGrid(parabola_bottom.x, parabola_bottom.y, z)
     cert = certify_cycle(triangle, "tri", grid)
-    assert not cert.certified and cert.failed == NO_BOUNCE
+    assert not cert.certified and cert.failed == NO_BOUNCE and "unknown" in cert.reason
 
 
 def test_grid_edge_is_not_an_isobath(triangle):
@@ -408,3 +408,49 @@ def test_cli_bad_input_exit_2(mission_file, argv, needle, capsys):
 def test_cli_refuses_to_overwrite_its_input(mission_file, capsys):
     assert main(["certify", str(mission_file), "-o", str(mission_file)]) == 2
     assert "must not overwrite" in capsys.readouterr().err
+
+
+def test_land_before_the_isobath_is_no_bounce(triangle, parabola_bottom):
+    """An islet (depth <= 0) on the way a -> b, in water shallower than the isobath."""
+    z = np.array(parabola_bottom.depths)
+    gx, gy = np.meshgrid(parabola_bottom.x, parabola_bottom.y)
+    z[(np.hypot(gx - 0.0, gy - 50.0) < 2.0)] = -0.5
+    grid = BottomGrid(parabola_bottom.x, parabola_bottom.y, z)
+    cert = certify_cycle(triangle, "tri", grid)
+    assert not cert.certified and cert.failed == NO_BOUNCE and "land" in cert.reason
+
+
+def test_rounding_mode_is_given_back(triangle, parabola_bottom):
+    """codac computes with the processor rounding upward; the rest of the process must not."""
+    import ctypes
+    import ctypes.util
+
+    libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
+    before = libm.fegetround()
+    certify_cycle(triangle, "tri", parabola_bottom, heading_error=0.1)
+    assert libm.fegetround() == before
+    x = 1.0
+    assert x / 3.0 == 0.3333333333333333 and 0.1 * x + 0.2 == 0.30000000000000004
+
+
+def test_agrees_with_discovery_on_its_synthetic_bay():
+    """A cycle discovery finds on its own synthetic bottom: certified, and discovery's float
+    lap factor lies in the certified interval."""
+    synthetic = pytest.importorskip("discover.synthetic")
+    lapmap = pytest.importorskip("discover.lapmap")
+    cycles = pytest.importorskip("discover.cycles")
+    bottom = synthetic.polygon_bottom([(0, 0), (400, 0), (150, 350)],
+                                      bounds=(-60, -60, 460, 410), resolution=4.0)
+    (found,) = cycles.fixed_points(lapmap.Isobath(bottom, 5.0), (60.0, 180.0, 300.0))
+    n = len(found.bounces)
+    zones = ", ".join(f"z{i}: [{p[0]:.4f}, {p[1]:.4f}]" for i, p in enumerate(found.bounces))
+    legs = "\n".join(
+        f"    - {{from: z{i}, to: z{(i + 1) % n}, heading: {h}, until: {{crosses: 5.0, "
+        f"going: {'deeper' if g > 0 else 'shallower'}}}}}"
+        for i, (h, g) in enumerate(zip(found.headings, found.goings)))
+    mission = parse_mission(f"gozone: 1\nname: t\nzones: {{{zones}}}\ncycles:\n  c:\n{legs}\n",
+                            "t.yaml")
+    cert = certify_cycle(mission, "c", bottom, heading_error=0.5, depth_error=0.02)
+    assert cert.certified, cert.reason
+    lo, hi = cert.lap_factor
+    assert lo - 1e-6 <= found.lap_factor <= hi + 1e-6
