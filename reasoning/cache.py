@@ -55,6 +55,7 @@ from .mission import (Crosses, Cycle, CycleStability, Detection, Elapsed, Elapse
 __all__ = ["cache_dir", "open_reasoner", "load_cached", "MIN_BYTES", "FORMAT"]
 
 MIN_BYTES = 256 * 1024  # smaller mission files are read directly
+MAX_ENTRIES = 16  # the least recently used entries beyond these are removed
 FORMAT = 1  # of the entries; part of the key
 _MAGIC = b"gozone-mission-cache\n"
 
@@ -287,7 +288,12 @@ def _read_entry(folder: str, key: str, path: str) -> Optional[tuple[Mission, str
         qlf_file = os.path.join(folder, _qlf_name(key, qlf_sha))
         if entry_key != key or _sha(qlf_file) != qlf_sha:
             raise ValueError("the quick-load file does not match")
-        return _mission_from_rows(rows, path), qlf_file
+        mission = _mission_from_rows(rows, path)
+        try:
+            os.utime(mission_file)  # recently used: pruned last
+        except OSError:
+            pass
+        return mission, qlf_file
     except Exception:  # corrupt or foreign: ignore it, and make room for a sound one
         _remove(mission_file, *([qlf_file] if qlf_file else []))
         return None
@@ -335,7 +341,32 @@ def _write_entry(folder: str, key: str, mission: Mission) -> str:
     except BaseException:
         _remove(tmp)
         raise
+    _prune(folder, keep=key)
     return qlf_file
+
+
+def _prune(folder: str, keep: str) -> None:
+    """Remove the least recently used entries beyond :data:`MAX_ENTRIES` (each program
+    version makes entries of its own) and quick-load files no entry names any more."""
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return
+    entries = []
+    for n in names:
+        if n.endswith(".mission") and not n.startswith("."):
+            try:
+                entries.append((os.path.getmtime(os.path.join(folder, n)), n[:-8]))
+            except OSError:
+                pass
+    entries.sort(reverse=True)
+    live = {k for _, k in entries[:MAX_ENTRIES]} | {keep}
+    for _, k in entries[MAX_ENTRIES:]:
+        if k != keep:
+            _remove(os.path.join(folder, k + ".mission"))
+    for n in names:
+        if n.endswith(".qlf") and not n.startswith(".") and n.split(".", 1)[0] not in live:
+            _remove(os.path.join(folder, n))
 
 
 def load_cached(path, folder: Optional[str] = None, min_bytes: int = MIN_BYTES):

@@ -147,3 +147,17 @@ def test_cli_query_uses_the_cache(tmp_path):
         runs.append(json.loads(p.stdout))
     assert runs[0] == runs[1]
     assert len(list((tmp_path / "gz" / "missions").glob("*.qlf"))) == 1
+
+
+def test_least_recently_used_entries_are_pruned(tmp_path, bay, monkeypatch):
+    import reasoning.cache as cache
+    monkeypatch.setattr(cache, "MAX_ENTRIES", 2)
+    folder = tmp_path / "cache"
+    text = bay.read_text()
+    for k in range(4):
+        bay.write_text(text + f"\n# version {k}\n")
+        load_cached(bay, str(folder), min_bytes=0)[1].close()
+    missions = sorted(p.name.split(".")[0] for p in folder.glob("*.mission"))
+    qlfs = sorted(p.name.split(".")[0] for p in folder.glob("*.qlf"))
+    assert len(missions) == 2 and qlfs == missions
+    assert load_cached(bay, str(folder), min_bytes=0)[2] == "cached"  # the newest stays
