@@ -65,7 +65,7 @@ Examples
 ...     - {from: c, to: a, heading: 300, until: {crosses: 1.8, going: deeper}}
 ... ''', "tri.yaml")
 >>> cert = certify_cycle(mission, "tri", bottom)
->>> lo, hi = cert.lap_factor
+>>> lo, hi = cert.lap_factor_at_fixed_point
 >>> cert.certified, 0.013 < lo <= hi < 0.014, cert.capture_radius > 1
 (True, True, True)
 """
