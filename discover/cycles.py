@@ -79,6 +79,7 @@ class Cycle:
     capture_arcs: list = field(default_factory=list)
     id: str = ""
     segs: tuple = ()  # the isobath segment of each zone (for the capture arcs)
+    crossing_angle: float = 90.0  # degrees: the most grazing leg at a zone
 
     @property
     def sides(self) -> np.ndarray:
@@ -247,8 +248,23 @@ def fixed_points(iso: Isobath, headings: Sequence[float], *, spacing: Optional[f
         e_, n_, seg0 = iso.point(np.array([star[k]]))
         segs = (int(seg0[0]),) + tuple(int(v) for v in r0.seg[k, :len(headings) - 1])
         out.append(Cycle(iso.depth, tuple(float(h) for h in headings), np.array(pts), goings,
-                         factor, segs=segs))
+                         factor, segs=segs, crossing_angle=_crossing_angle(iso, headings, segs)))
     return out
+
+
+def _crossing_angle(iso: Isobath, headings, segs) -> float:
+    """The smallest angle (degrees) between the isobath and a leg arriving at or leaving
+    one of the zones: a grazing crossing is where a small heading or depth error moves a
+    bounce far (and where the detector may fire twice)."""
+    n = len(headings)
+    worst = 90.0
+    for k in range(n):
+        te, tn = iso.tangent(np.array([segs[k]]))[0]
+        tau = math.degrees(math.atan2(te, tn))
+        for h in (headings[k - 1], headings[k]):  # arriving at zone k, leaving it
+            a = abs(math.sin(math.radians(h - tau)))
+            worst = min(worst, math.degrees(math.asin(min(1.0, a))))
+    return worst
 
 
 def _rotate(seq, k):

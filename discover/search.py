@@ -11,7 +11,9 @@ the report's task 5 does:
 3. at most the ``max_cycles`` largest (by enclosed area) are kept (the coverage choice of
    :mod:`discover.coverage` picks among them instead when an area is to be covered).
 
-Cycles whose capture radius is below ``min_capture`` (a cycle sitting on a corner of the map,
+Cycles with a grazing crossing (a leg meeting or leaving the isobath at less than
+``min_angle`` degrees: there a small heading or depth error moves the bounce far) and cycles
+whose capture radius is below ``min_capture`` (a cycle sitting on a corner of the map,
 where nearby starts leave it) or whose lap factor is above ``max_lap_factor`` are not stable
 enough to fly and are dropped too.
 
@@ -63,6 +65,9 @@ class SearchOptions:
         Metres of isobath between starts (default: the grid's cell).
     max_lap_factor : float
     min_side, min_distance, min_capture : float
+    min_angle : float
+        Degrees: cycles with a leg meeting or leaving the isobath at a smaller angle (a
+        grazing crossing) are dropped.
     max_cycles : int, optional
     """
 
@@ -76,6 +81,7 @@ class SearchOptions:
     min_side: float = 20.0
     min_distance: float = 20.0
     min_capture: Optional[float] = None
+    min_angle: float = 20.0
     max_cycles: Optional[int] = None
 
 
@@ -177,7 +183,7 @@ def search_task(grid: Grid, token: str, options: SearchOptions, task) -> list:
     for hl in lists:
         for c in fixed_points(iso, hl, spacing=options.spacing,
                               max_lap_factor=options.max_lap_factor):
-            if float(c.sides.min()) < options.min_side:
+            if float(c.sides.min()) < options.min_side or c.crossing_angle < options.min_angle:
                 continue
             measure_capture(iso, c, arcs=False)
             if c.capture_radius >= min_capture:

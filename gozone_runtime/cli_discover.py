@@ -93,6 +93,9 @@ def register(sub) -> None:
                         "of the tracks), metres (default 30)")
     c.add_argument("--min-capture", type=_non_negative, default=10.0, metavar="M",
                    help="drop cycles whose capture radius is below this, metres (default 10)")
+    c.add_argument("--min-angle", type=_non_negative, default=20.0, metavar="DEG",
+                   help="drop cycles with a leg meeting or leaving the isobath at a smaller "
+                        "angle, degrees (default 20)")
     c.add_argument("--max-lap-factor", type=_positive, default=0.9, metavar="K",
                    help="keep cycles whose lap factor is below this (default 0.9)")
     c.add_argument("--min-depth", type=_non_negative, default=0.5, metavar="M",
@@ -119,7 +122,7 @@ def register(sub) -> None:
 
 def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, swath=20.0,
              speed=1.0, max_cycles=6, min_side=40.0, min_distance=30.0, max_lap_factor=0.9,
-             min_depth=0.5, min_capture=10.0, map=map) -> dict:
+             min_depth=0.5, min_capture=10.0, min_angle=20.0, map=map) -> dict:
     """The whole discovery on a loaded bathymetry; returns the pieces the command reports.
 
     Returns
@@ -137,10 +140,27 @@ def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, sw
     options = SearchOptions(isobaths=list(isobaths), heading_lists=heading_lists,
                             lattice=lattice, min_depth=min_depth, max_lap_factor=max_lap_factor,
                             min_side=min_side, min_distance=min_distance,
-                            min_capture=min_capture)
+                            min_capture=min_capture, min_angle=min_angle)
     candidates = search(grid, options, map=map)
     region = area if area is not None else navigable_area(grid, min_depth)
-    chosen, coverage = choose(candidates, region, swath, max_cycles=max_cycles)
+    # choose, then fly each chosen cycle in the project's simulator (supervisor, detector,
+    # the Folaga's turns): a cycle the vehicle cannot keep (it drifts onto a shoal, its spread
+    # does not shrink) is rejected and the choice made again without it
+    rejected: list = []
+    flown: dict = {}
+    while True:
+        pool = [c for c in candidates if not any(c is r for r in rejected)]
+        chosen, coverage = choose(pool, region, swath, max_cycles=max_cycles)
+        bad = []
+        for c in chosen:
+            key = id(c)
+            if key not in flown:
+                flown[key] = flies(bathy, c, speed=speed, min_depth=min_depth)
+            if flown[key] is not None:
+                bad.append(c)
+        if not bad:
+            break
+        rejected += bad
     for k, c in enumerate(chosen, start=1):
         c.id = f"c{k}"
     transitions = connect(grid, chosen, speed=speed, min_depth=min_depth)
@@ -163,7 +183,51 @@ def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, sw
         coverage["covered"] = coverage["fraction"] * coverage["area"]
     capture_arcs(grid, kept, min_depth)
     return {"candidates": candidates, "cycles": kept, "transitions": transitions,
-            "coverage": coverage, "area": region, "dropped": dropped, "grid": grid}
+            "coverage": coverage, "area": region, "dropped": dropped, "grid": grid,
+            "rejected": [(c, flown.get(id(c))) for c in rejected]}
+
+
+def flies(bathy, cycle, *, speed: float = 1.0, min_depth: float = 0.5, laps: int = 4,
+          seed: int = 0) -> "str | None":
+    """Fly ``cycle`` for ``laps`` laps in the project's simulator, from its first zone; None
+    when it flies and settles, else why not.
+
+    The run is what ``gozone simulate`` does (mission net, supervisor, isobath detector, the
+    kinematic Folaga with 2 cm of echosounder noise). It settles when the last lap's spread,
+    averaged over the zones, is at most 5 m (what the echosounder's noise keeps stirring on
+    gentle slopes) or 60 % of the first lap's.
+    """
+    from discover.mission_writer import mission_text
+    from petri.mission_net import build_mission_net
+    from reasoning import Reasoner, parse_mission
+
+    from .simulate import SimOptions, simulate
+
+    original = cycle.id
+    cycle.id = "c1"
+    try:
+        mission = parse_mission(mission_text([cycle], [], name="flight", speed=speed,
+                                             min_depth=min_depth), "<discover>")
+    finally:
+        cycle.id = original
+    with Reasoner(mission) as reasoner:
+        plan = reasoner.query(f"loop c1 {laps} times")
+    net = build_mission_net(plan, mission)
+    z = mission.zones["c1_1"]
+    report = simulate(net, (z.east, z.north), bathy, SimOptions(seed=seed))
+    if report.status != "done":
+        cause = getattr(report, "cause", None)
+        return f"the simulated vehicle did not finish: {report.status}" + \
+            (f" ({cause})" if cause else "")
+    spreads = [report.spread.get(f"c1_{k + 1}", []) for k in range(len(cycle.bounces))]
+    spreads = [s for s in spreads if len(s) >= 2]
+    if spreads:
+        first = sum(s[0] for s in spreads) / len(spreads)
+        last = sum(s[-1] for s in spreads) / len(spreads)
+        if not (last <= 5.0 or last <= 0.6 * first):
+            return f"its spread does not shrink ({first:.1f} m to {last:.1f} m, mean over " \
+                   "the zones)"
+    return None
 
 
 def cmd_discover(args, out) -> int:
@@ -211,7 +275,8 @@ def cmd_discover(args, out) -> int:
                         lattice=args.lattice, area=area, swath=args.swath, speed=args.speed,
                         max_cycles=args.max_cycles, min_side=args.min_side,
                         min_distance=args.min_distance, max_lap_factor=args.max_lap_factor,
-                        min_depth=args.min_depth, min_capture=args.min_capture, map=mapper)
+                        min_depth=args.min_depth, min_capture=args.min_capture,
+                        min_angle=args.min_angle, map=mapper)
 
     if args.scheduler or args.workers:
         from .executor import open_executor_from_args
@@ -259,6 +324,8 @@ def cmd_discover(args, out) -> int:
                "coverage": {k: (round(v, 6) if isinstance(v, float) else v)
                             for k, v in coverage.items()},
                "isobaths": list(isobaths), "candidates": len(found["candidates"]),
+               "rejected": [{"isobath": c.isobath, "headings": list(c.headings), "reason": why}
+                            for c, why in found.get("rejected", [])],
                "mission": written}
         if args.plot:
             doc["plot"] = args.plot
@@ -292,6 +359,9 @@ def _print(out, args, found, isobaths, written) -> None:
                  f"{c.capture_radius:>9.1f}  {c.perimeter:>11.0f}  {c.period(args.speed):>5.0f}")
     for c in found["dropped"]:
         out.text(f"dropped {c.id}: no transition joins it to the others")
+    for c, why in found.get("rejected", []):
+        heads = ",".join(f"{h:g}" for h in c.headings)
+        out.text(f"rejected a cycle on {c.isobath:g} m, headings {heads}: {why}")
     out.text("")
     out.text(f"transitions: {len(found['transitions'])}")
     out.text(f"coverage: {100 * cov['fraction']:.1f}% of {cov['area'] / 1e4:.2f} ha "
