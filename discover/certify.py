@@ -458,7 +458,9 @@ class _Intervals:
         e = self.grid.box(bx.lb(), bx.ub(), by.lb(), by.ub())
         if isinstance(e, str):
             where = f"({bx.mid():.1f}, {by.mid():.1f})"
-            raise _Fail(NO_BOUNCE, f"{leg_name}: the ray meets {'unknown ground' if e == 'unknown' else 'the edge of the grid'} near {where} before the isobath")
+            what = "unknown ground" if e == "unknown" else "the edge of the grid"
+            raise _Fail(NO_BOUNCE, f"{leg_name}: the ray meets {what} near {where} before the "
+                        "isobath")
         I = self.I
         return I(*e.depth), I(*e.slope_east), I(*e.slope_north)
 
@@ -757,7 +759,6 @@ class _Intervals:
         """One sub-region: (g'(W), image of W, sigma of the lap's end)."""
         I = self.I
         self.laps += 1
-        leg = self.model.legs[-1]
         m = I(W.mid())
         Qm, _, _ = self.section(m, a, exact=True)
         Q, (gx, gy), A = self.section(W, a)

@@ -4,11 +4,12 @@ The certificate of :mod:`discover.certify` reasons on the bathymetry's *bilinear
 in each grid cell the depth is ``z00 (1-tx)(1-ty) + z10 tx (1-ty) + z01 (1-tx) ty + z11 tx ty``
 (``tx, ty`` in [0, 1] across the cell). Over an axis-aligned box, :meth:`BottomGrid.box` gives
 the range of that interpolant and of its two partial derivatives. For a box that touches at
-most 9 cells the range is exact (plain floats): a bilinear function attains its extremes over a rectangle at
-the rectangle's corners, and its partial derivatives are linear in the other coordinate, so
-evaluating the corners of the box's part in every cell it touches is exact. For larger boxes it is
-exact up to 100 cells (the same corners, with numpy); beyond, it is the range of the node values and cell slopes of the cells it touches (looser, but valid:
-the interpolant is a convex combination of a cell's nodes). The ranges are then widened outward by far more than the few ulps the
+most 100 cells the range is exact (plain floats up to 9 cells, numpy beyond): a bilinear
+function attains its extremes over a rectangle at the rectangle's corners, and its partial
+derivatives are linear in the other coordinate, so evaluating the corners of the box's part in
+every cell it touches is exact. For larger boxes it is the range of the node values and cell
+slopes of the cells it touches (looser, but valid: the interpolant is a convex combination of
+a cell's nodes). The ranges are then widened outward by far more than the few ulps the
 floating-point evaluation can be off (``_SLACK``), so they enclose the true values.
 
 Where the interpolant is not defined the grid says so instead of guessing: a box that leaves

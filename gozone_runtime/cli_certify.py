@@ -1,4 +1,6 @@
-"""``gozone certify``: prove with interval arithmetic that a mission's cycles are stable (DESIGN 10).
+"""``gozone certify``: prove with interval arithmetic that a mission's cycles are stable.
+
+DESIGN sections 8 and 10.
 
 Registered by :func:`gozone_runtime.cli.build_parser`. ``cmd_certify(args, out)`` returns the
 exit code: 0 every cycle asked for is certified, 1 one is not (the first failing check is
@@ -119,9 +121,10 @@ def write_stability(source: str, target: str, mission, results) -> None:
     """Copy the mission file ``source`` to ``target`` with its ``stability:`` map updated.
 
     The rest of the file is kept as written, but for a relative ``bathymetry:`` path, which
-    becomes absolute when ``target`` is in another folder (so that the copy still finds it). Entries of cycles not
-    certified this time are kept; a cycle that failed gets ``certified: false`` (its numbers,
-    from discovery, are kept). The result is read back with the mission loader.
+    becomes absolute when ``target`` is in another folder (so that the copy still finds it).
+    Entries of cycles not certified this time are kept; a cycle that failed gets
+    ``certified: false`` (its numbers, from discovery, are kept). The result is read back with
+    the mission loader.
 
     Raises
     ------
