@@ -201,6 +201,7 @@ def test_search_filters_short_sides_and_close_cycles(lake):
     assert cycles
     for c in cycles:
         assert c.sides.min() >= 40.0 and c.lap_factor < 0.9 and c.capture_radius > 0
+        assert c.crossing_angle >= options.min_angle
     for a in cycles:
         for b in cycles:
             if a is not b:
