@@ -226,6 +226,34 @@ def test_a_shoreward_leg_with_a_dead_sounder_stops_before_min_depth(name, fracti
         assert report.grounded is None
 
 
+@functools.lru_cache(maxsize=None)
+def folaga_clean():
+    _, _, net, bathy, start, _ = mission_setup("ty_colo")
+    return simulate(net, start, bathy, SimOptions(seed=SEED, model="folaga"))
+
+
+@pytest.mark.parametrize("kind", list(KINDS))
+def test_the_folaga_model_stops_safely_too(kind):
+    """The Folaga's dynamic model (its own EKF and PD law) under the same faults, at three
+    steps of ty_colo: a West leg, a North leg and the transition."""
+    mission, plan, net, bathy, start, _ = mission_setup("ty_colo")
+    clean = folaga_clean()
+    assert clean.status == "done"
+    windows = {w[0]: w for w in step_windows(net, clean)}
+    for step in (4, 6, 11):
+        _, _, _, t0, t1 = windows[step]
+        at = round(0.5 * (t0 + t1), 1)
+        fault = parse_fault(KINDS[kind].format(T=f"{at:g}"))
+        report = simulate(net, start, bathy, SimOptions(seed=SEED, model="folaga",
+                                                        faults=(fault,)))
+        if kind in CAUSE:
+            assert report.status == "aborted" and report.cause == CAUSE[kind], (step, report)
+            assert report.fired[-1]["time"] - at <= mission.safety.sensor_timeout + 1.0
+        else:
+            assert report.status == "done" and firing_shift(clean, report) <= 0.2 + 1e-6
+        assert report.grounded is None
+
+
 def crossing_cases():
     """A freeze 0.1 and 0.3 s before each isobath arrival of the fault-free runs: the
     detector is then counting its confirmations."""
