@@ -30,8 +30,8 @@ successive observation times ``t``, less the time under manual control
 (``Observation(manual=True)`` pauses: nothing fires, clocks stop). ``t`` is checked:
 
 - a NaN or infinite ``t`` is refused (event ``clock_invalid``): its readings are discarded and
-  nothing but the time-driven exits (timeouts, lost sensors) may fire; mission time advances by
-  one observation period, so a broken clock does not stop the timeouts;
+  no arrival or arming fires on it; mission time advances by one observation period, so a
+  broken clock does not stop the timeouts nor the lost-sensor and endurance aborts;
 - time running backwards (event ``clock_backwards``) or jumping forward by more than
   ``max_gap`` (default ``safety.sensor_timeout``; event ``clock_jump``) advances mission time by
   one observation period (the median of the last sane increments), not by the jump: a clock
@@ -521,6 +521,8 @@ class Supervisor:
             for tid, since in self._enabled.items():
                 t = self.net.transitions[tid]
                 g = t.guard
+                if not valid and t.role in ("arrive", "arm"):
+                    continue  # an observation with no valid time moves the mission on never
                 if isinstance(g, (NearSide, IsobathCrossing)):
                     ok = valid and holds.get(tid, False)
                     date = self.time

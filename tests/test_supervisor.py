@@ -363,3 +363,16 @@ def test_meta_sensors_and_abort_reason_come_back_on_resume(tmp_path):
     assert again.aborted and again.abort_reason == "echosounder_lost"
     records, _ = read_journal(journal)
     assert records[0]["meta"] == meta and records[0]["sensors"] == ["echosounder", "compass"]
+
+
+def test_an_observation_without_a_valid_time_fires_no_arrival():
+    net = fault_net()
+    sup = Supervisor(net)
+    for k in range(200):  # t = 0 .. 99.5 s, the leg ends at 100 s
+        sup.step(Observation(t=k * 0.5, depth=2.5 + 0.001 * (k % 3)))
+    assert sup.fired == []
+    sup.step(Observation(t=math.nan, depth=2.5))  # due now, but the time is not known
+    sup.step(Observation(t=math.inf, depth=2.501))
+    assert sup.fired == [] and not sup.finished
+    sup.step(Observation(t=100.5, depth=2.502))
+    assert [f["transition"] for f in sup.fired] == ["arrive_1"]
