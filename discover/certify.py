@@ -16,8 +16,9 @@ interpolant plus ``c_i``):
 1. **bounce** -- from every start, each crossing leg meets its isobath: the ray first arms the
    detector (the depth is on the near side by more than the mission's hysteresis, or moves
    strictly towards it), then stays strictly on the near side, then crosses; nowhere before the
-   crossing does it leave the grid, meet an unknown cell or land (depth <= 0). Otherwise
-   ``"no bounce"``.
+   crossing does it leave the grid, meet an unknown cell, land (depth <= 0) or water
+   shallower than the mission's ``safety: min_depth`` (where the vehicle would stop).
+   Otherwise ``"no bounce"``.
 2. **transversality** -- where the crossing can be, the depth's derivative along the ray is
    bounded away from 0 (so the crossing is unique and depends smoothly on the start); the same
    for the section, across which the last leg arrives. Otherwise ``"tangent crossing"``.
@@ -169,6 +170,7 @@ class CycleModel:
     speed: float
     hysteresis: float
     zones: dict  # zone id -> (east, north) from the mission
+    min_depth: float = 0.0  # the mission's safety depth: shallower water ends the mission
 
     @property
     def section_zone(self) -> str:
@@ -217,7 +219,8 @@ def cycle_model(mission, cycle_id: str) -> CycleModel:
     legs = legs[last + 1:] + legs[:last + 1]
     zones = {z: (mission.zones[z].east, mission.zones[z].north) for z in cycle.zones}
     return CycleModel(cycle_id, tuple(legs), float(mission.speed),
-                      float(mission.detection.hysteresis), zones)
+                      float(mission.detection.hysteresis), zones,
+                      float(mission.safety.min_depth))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -230,7 +233,7 @@ def _unit(heading: float) -> np.ndarray:
 
 def float_crossing(grid: BottomGrid, start, heading: float, depth: float, going: int,
                    hysteresis: float = 0.0, max_distance: Optional[float] = None,
-                   offset: float = 0.0):
+                   offset: float = 0.0, min_depth: float = 0.0):
     """Where a vehicle holding ``heading`` from ``start`` bounces on the isobath ``depth``.
 
     The detector arms once the depth is on the near side by more than ``hysteresis`` (shallower
@@ -251,12 +254,16 @@ def float_crossing(grid: BottomGrid, start, heading: float, depth: float, going:
         How far to look; the grid's diagonal by default.
     offset : float
         Added to the grid's depths (a depth error).
+    min_depth : float
+        Water shallower than this before the crossing stops the vehicle (the mission's safety
+        depth), as land (depth <= 0) does.
 
     Returns
     -------
     (numpy.ndarray or None, str)
-        The bounce ``[east, north]`` and ``""``, or None and why not (``"land"``,
-        ``"unknown"``: unknown cells or off the grid, ``"none"``: no crossing).
+        The bounce ``[east, north]`` and ``""``, or None and why not (``"land"``: land or
+        water shallower than ``min_depth``, ``"unknown"``: unknown cells or off the grid,
+        ``"none"``: no crossing).
     """
     p = np.asarray(start, dtype=float)
     u = _unit(heading)
@@ -283,7 +290,7 @@ def float_crossing(grid: BottomGrid, start, heading: float, depth: float, going:
             return None, "none" if not first.size else "unknown"
         side = 1 if d[first[0]] < depth else -1
     f = side * (d - depth)  # < 0 near side, >= 0 fired
-    bad = ~np.isfinite(d) | (d <= 0.0)
+    bad = ~np.isfinite(d) | (d <= 0.0) | (d < min_depth)
     armed = np.flatnonzero(f < -hysteresis)
     if not armed.size:
         return None, _why(d, bad, len(d))
@@ -326,7 +333,8 @@ def float_lap(grid: BottomGrid, model: CycleModel, start, errors: Sequence[float
         heading = leg.heading + (errors[i] if i < len(errors) else 0.0)
         if leg.crosses:
             p, why = float_crossing(grid, p, heading, leg.depth, leg.going, model.hysteresis,
-                                    offset=offsets[i] if i < len(offsets) else 0.0)
+                                    offset=offsets[i] if i < len(offsets) else 0.0,
+                                    min_depth=model.min_depth)
             if p is None:
                 return None, f"leg {leg.source} -> {leg.target}: {why}"
         else:
@@ -530,12 +538,13 @@ class _Intervals:
                                 "the leg does not say which way it crosses")
             f = I(side) * (dc - I(D))
             slope = I(side) * self.along(gx, gy, u)
-            if state != "crossing" and dc.lb() <= 0.0:
+            if state != "crossing" and (dc.lb() <= 0.0 or dc.lb() < self.model.min_depth):
                 if splittable:
                     split()
                     continue
-                raise _Fail(NO_BOUNCE, f"{name}: the ray may meet land near {where} before "
-                            f"the isobath {D:g} m")
+                raise _Fail(NO_BOUNCE, f"{name}: the ray may meet land, or water shallower "
+                            f"than the safety depth {self.model.min_depth:g} m, near {where} "
+                            f"before the isobath {D:g} m")
             if state == "arming":
                 if f.ub() < -h:
                     state = "near"  # armed for every start by here

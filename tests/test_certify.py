@@ -454,3 +454,12 @@ def test_agrees_with_discovery_on_its_synthetic_bay():
     assert cert.certified, cert.reason
     lo, hi = cert.lap_factor
     assert lo - 1e-6 <= found.lap_factor <= hi + 1e-6
+
+
+def test_water_shallower_than_the_safety_depth_is_no_bounce(parabola_bottom):
+    """The leg b -> c runs into 1.4 m of water: with safety min_depth 1.6 the supervisor
+    would abort before the isobath, so nothing is certified."""
+    mission = parse_mission(TRIANGLE.replace("detection:", "safety: {min_depth: 1.6}\n"
+                                             "detection:"), "tri.yaml")
+    cert = certify_cycle(mission, "tri", parabola_bottom)
+    assert not cert.certified and cert.failed == NO_BOUNCE
