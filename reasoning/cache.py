@@ -21,7 +21,8 @@ pairs a mission with another one's facts. An entry whose checksum, format or con
 removed and rebuilt. The folder is ``$GOZONE_CACHE/missions`` when ``GOZONE_CACHE`` is set
 (``off`` or an empty value turn the cache off), else ``$XDG_CACHE_HOME/gozone/missions`` or
 ``~/.cache/gozone/missions``. Files smaller than :data:`MIN_BYTES` are not cached: they load
-faster than an entry would.
+faster than an entry would. The :data:`MAX_ENTRIES` most recently used entries are kept (each
+program version makes entries of its own); older ones are removed when a new one is written.
 
 Examples
 --------
