@@ -882,8 +882,11 @@ class Certificate:
         What failed, in words.
     zone : str
         The section's zone.
-    bounces : list
+    bounces : dict
         The float fixed point's bounce points ``{zone: [east, north]}``.
+    zone_offset : float or None
+        Metres: the largest distance between those and the mission's zones (the cycle that was
+        certified is the one the zones describe when it is small).
     """
 
     id: str
@@ -898,6 +901,7 @@ class Certificate:
     reason: Optional[str] = None
     zone: str = ""
     bounces: dict = field(default_factory=dict)
+    zone_offset: Optional[float] = None
     heading_error: float = 0.0
     depth_error: float = 0.0
 
@@ -918,6 +922,7 @@ class Certificate:
                 _down(self.section_radius, 3),
                 "failed": self.failed, "reason": self.reason, "zone": self.zone,
                 "bounces": {z: [r(p[0], 3), r(p[1], 3)] for z, p in self.bounces.items()},
+                "zone_offset": r(self.zone_offset, 3),
                 "heading_error": self.heading_error, "depth_error": self.depth_error}
 
 
@@ -982,6 +987,8 @@ def certify_cycle(mission, cycle_id: str, bathymetry, heading_error: float = 0.0
         return base
     fixed = points[-1]
     base.bounces = {leg.target: (float(p[0]), float(p[1])) for leg, p in zip(model.legs, points)}
+    base.zone_offset = max(math.hypot(p[0] - model.zones[z][0], p[1] - model.zones[z][1])
+                           for z, p in base.bounces.items())
     try:
         fd = lap_factor_fd(grid, model, fixed, h=1e-3 * grid.cell)
     except TypeError:  # the float section map fails near the cycle: let the intervals say

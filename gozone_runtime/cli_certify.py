@@ -101,6 +101,9 @@ def cmd_certify(args, out) -> int:
                          f"radius {d['capture_radius']:.3g} m (around every zone), "
                          f"contraction <= {d['contraction']:.3g} over "
                          f"+/-{d['section_radius']:.3g} m of the isobath at {r.zone}")
+                if d["zone_offset"] is not None and d["zone_offset"] > d["capture_radius"]:
+                    out.text(f"    note: the certified cycle bounces up to "
+                             f"{d['zone_offset']:.3g} m from the mission's zones")
             else:
                 out.text(f"  {r.id}: NOT certified: {r.failed}: {r.reason}")
         if args.output is not None:

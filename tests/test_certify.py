@@ -462,4 +462,4 @@ def test_water_shallower_than_the_safety_depth_is_no_bounce(parabola_bottom):
     mission = parse_mission(TRIANGLE.replace("detection:", "safety: {min_depth: 1.6}\n"
                                              "detection:"), "tri.yaml")
     cert = certify_cycle(mission, "tri", parabola_bottom)
-    assert not cert.certified and cert.failed == NO_BOUNCE
+    assert not cert.certified and cert.failed == NO_BOUNCE and "b -> c" in cert.reason
