@@ -57,8 +57,10 @@ def setup() -> Setup:
 
 
 def plain_loop(s: Setup, runs: int, seed: int) -> float:
-    """Wall seconds of ``runs`` simulate() calls, conditions drawn as the campaign does."""
+    """Wall seconds of ``runs`` simulate() calls, conditions drawn as the campaign does (the
+    CPU seconds go to :data:`CPU`)."""
     conditions = [SPEC.draw(seed, i) for i in range(runs)]
+    c = time.process_time()
     t = time.perf_counter()
     for c in conditions:
         simulate(s.net, s.start, s.bathymetry,
@@ -66,7 +68,13 @@ def plain_loop(s: Setup, runs: int, seed: int) -> float:
                             dropout=c["dropout"], spikes=c["spikes"],
                             current=(c["current_east"], c["current_north"]),
                             offset=(c["offset_east"], c["offset_north"]), record_every=100000))
-    return time.perf_counter() - t
+    wall = time.perf_counter() - t
+    CPU.append((time.process_time() - c) / runs)
+    return wall
+
+
+#: CPU seconds per run of each plain loop: what a run costs whatever else the machine does.
+CPU: list = []
 
 
 def on_executor(s: Setup, runs: int, seed: int, repeats: int, **where):
@@ -175,6 +183,10 @@ def main(argv=None):
     lines.append(f"`gozone campaign --runs {target} --workers 2` on the experiment, start-up "
                  f"included: {target_wall:.1f} s ({'under' if target_wall < 60 else 'OVER'} "
                  f"the 60 s target{'' if ok else '; the command FAILED'}).")
+    lines.append("")
+    cpu = statistics.median(CPU[1:] or CPU)
+    lines.append(f"A run costs {cpu * 1000:.0f} ms of CPU in the plain loop: 1,000 runs on 2 "
+                 f"idle cores need about {1000 * cpu / 2:.0f} s of runs, plus the start-up.")
     lines.append("")
     lines.append(f"Measured {time.strftime('%Y-%m-%d')} on {cores} cores, {runs} runs per "
                  f"measurement, {repeats} repeat(s); plain loop {per_run * 1000:.1f} ms per run. "
