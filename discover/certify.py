@@ -23,7 +23,7 @@ interpolant plus ``c_i``):
    bounded away from 0 (so the crossing is unique and depends smoothly on the start); the same
    for the section, across which the last leg arrives. Otherwise ``"tangent crossing"``.
    The crossing distance is then enclosed by interval Newton steps.
-3. **contraction** -- ``|g'(w)| < 1`` on ``W``: ``g' = n . P_k ... P_1 t`` with ``t`` the
+3. **contraction** -- ``|g'(w)| < 1 - NEUTRAL_MARGIN`` (0.98) on ``W``: ``g' = n . P_k ... P_1 t`` with ``t`` the
    section's tangent and ``P_i = I - u_i grad(d)^T / (grad(d) . u_i)`` the derivative of
    crossing leg ``i`` (a projection along the heading onto the isobath; an elapsed leg is a
    translation, ``P = I``), each evaluated over the enclosure of its bounces. Otherwise
@@ -46,7 +46,8 @@ gridded bottom. ``elapsed_as`` legs last as long as the mission expects the leg 
 take (its ``cost``), whereas the runtime freezes the first lap's measurement.
 
 A neutral cycle (opposite headings, any heading list in a circular bowl) has ``|g'| = 1``
-exactly: it is never certified.
+exactly on the true bottom, and within a few thousandths of it on the gridded one: the margin
+of 0.02 keeps it from ever being certified.
 
 Examples
 --------
@@ -86,6 +87,11 @@ __all__ = ["Certificate", "CycleModel", "LegModel", "NotCertifiable", "certify_c
 
 NO_BOUNCE, TANGENT = "no bounce", "tangent crossing"
 NOT_CONTRACTION, NOT_INSIDE = "not a contraction", "image not inside the region"
+# A certificate needs |dG| < 1 - NEUTRAL_MARGIN. A neutral cycle has |dG| = 1 exactly on the
+# true bottom, but the grid's bilinear interpolant bends its isobaths a little (a circle
+# becomes a chain of hyperbola arcs), which can put a neutral cycle's lap factor a few
+# thousandths on either side of 1: such a cycle is neutral in practice, never certified.
+NEUTRAL_MARGIN = 0.02
 # how far along the checks a failure got, to report the most telling one of many regions
 _DEPTH = {NO_BOUNCE: 0, TANGENT: 1, NOT_CONTRACTION: 2, NOT_INSIDE: 3}
 
@@ -458,6 +464,7 @@ class _Intervals:
         self.n0 = np.array([self.u0[1], -self.u0[0]])
         self.max_leg = {}
         self.split = 3  # halvings of a region (up to 8 pieces)
+        self.bound = 1.0 - NEUTRAL_MARGIN
         self.laps = 0
 
     # -- helpers on boxes --------------------------------------------------------------
@@ -807,7 +814,7 @@ class _Intervals:
         if depth >= force:
             try:
                 dg, image, sig = self.piece(W, a)
-                ok = dg.lb() > -1.0 and dg.ub() < 1.0
+                ok = dg.lb() > -self.bound and dg.ub() < self.bound
             except _Fail:
                 if depth >= self.split:
                     raise
@@ -840,9 +847,10 @@ class _Intervals:
         if not sig.is_interior_subset(A):
             raise _Fail(NOT_INSIDE, "the lap ends off the part of the isobath around "
                         f"{self.model.section_zone} where the region is defined")
-        if not (dg.lb() > -1.0 and dg.ub() < 1.0):
+        if not (dg.lb() > -self.bound and dg.ub() < self.bound):
             raise _Fail(NOT_CONTRACTION, "the lap factor may reach "
-                        f"{max(abs(dg.lb()), abs(dg.ub())):.3g} (a contraction needs |dG| < 1)")
+                        f"{max(abs(dg.lb()), abs(dg.ub())):.3g} (a certificate needs |dG| < "
+                        f"{self.bound:g})")
         if not image.is_interior_subset(W):
             raise _Fail(NOT_INSIDE, f"the lap takes [{W.lb():.3g}, {W.ub():.3g}] m to "
                         f"[{image.lb():.3g}, {image.ub():.3g}] m")
@@ -1009,7 +1017,7 @@ def _search(iv: _Intervals, cert: Certificate, grid: BottomGrid, model: CycleMod
     longest = max(iv.max_leg.values())
     rho_max = min(0.25 * longest, 100.0 * grid.cell)
     rho_min = 1e-2 * grid.cell
-    if not abs(fd) < 1.0 - 1e-6:
+    if not abs(fd) < iv.bound:
         # neutral or unstable: no region can contract; report the checks on the smallest one
         iv.split = 0
         ok, result = _try(iv, rho_min)
@@ -1018,7 +1026,8 @@ def _search(iv: _Intervals, cert: Certificate, grid: BottomGrid, model: CycleMod
         cert.failed, cert.reason = result.check, result.reason
         if result.check == NOT_INSIDE:  # |dG| = 1 shows as an image as large as the region
             cert.failed = NOT_CONTRACTION
-            cert.reason = f"the lap factor at the cycle is {abs(fd):.4f}, not below 1"
+            cert.reason = (f"the lap factor at the cycle is {abs(fd):.4f}, not below "
+                           f"{iv.bound:g} (neutral or unstable)")
         return cert
     radii = []
     r = rho_min

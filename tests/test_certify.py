@@ -278,9 +278,11 @@ def test_large_depth_error_is_not_certified(triangle, parabola_bottom):
 
 
 @pytest.mark.parametrize("text, cycle", [(OPPOSITE, "chord"), (BOWL3, "tri3")])
-@pytest.mark.parametrize("errors", [(0.0, 0.0), (0.5, 0.01)])
-def test_neutral_cycles_are_never_certified(text, cycle, errors):
-    bottom = Bathymetry.from_function(bowl, (-60, -60, 60, 60), 1.0)
+@pytest.mark.parametrize("errors, resolution", [((0.0, 0.0), 1.0), ((0.5, 0.01), 1.0),
+                                                ((0.0, 0.0), 5.0), ((0.0, 0.0), 7.0)])
+def test_neutral_cycles_are_never_certified(text, cycle, errors, resolution):
+    """On coarse grids the interpolated circle is not quite one: still never certified."""
+    bottom = Bathymetry.from_function(bowl, (-60, -60, 60, 60), resolution)
     cert = certify_cycle(parse_mission(text, "n.yaml"), cycle, bottom, *errors)
     assert not cert.certified
     assert cert.failed == NOT_CONTRACTION
