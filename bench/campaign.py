@@ -60,7 +60,7 @@ def plain_loop(s: Setup, runs: int, seed: int) -> float:
     """Wall seconds of ``runs`` simulate() calls, conditions drawn as the campaign does (the
     CPU seconds go to :data:`CPU`)."""
     conditions = [SPEC.draw(seed, i) for i in range(runs)]
-    c = time.process_time()
+    cpu = time.process_time()
     t = time.perf_counter()
     for c in conditions:
         simulate(s.net, s.start, s.bathymetry,
@@ -69,7 +69,7 @@ def plain_loop(s: Setup, runs: int, seed: int) -> float:
                             current=(c["current_east"], c["current_north"]),
                             offset=(c["offset_east"], c["offset_north"]), record_every=100000))
     wall = time.perf_counter() - t
-    CPU.append((time.process_time() - c) / runs)
+    CPU.append((time.process_time() - cpu) / runs)
     return wall
 
 
@@ -180,9 +180,11 @@ def main(argv=None):
             f"{'-' if startup is None else ('met' if speedup >= 0.8 * workers else 'missed')}"
             f" | {'-' if startup is None else _fmt(overhead, 1)} |")
     lines.append("")
+    verdict = (f"{'under' if target_wall < 60 else 'OVER'} the 60 s target" if target >= 1000
+               else "the target is for 1,000 runs")
     lines.append(f"`gozone campaign --runs {target} --workers 2` on the experiment, start-up "
-                 f"included: {target_wall:.1f} s ({'under' if target_wall < 60 else 'OVER'} "
-                 f"the 60 s target{'' if ok else '; the command FAILED'}).")
+                 f"included: {target_wall:.1f} s ({verdict}"
+                 f"{'' if ok else '; the command FAILED'}).")
     lines.append("")
     cpu = statistics.median(CPU[1:] or CPU)
     lines.append(f"A run costs {cpu * 1000:.0f} ms of CPU in the plain loop: 1,000 runs on 2 "
