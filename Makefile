@@ -17,6 +17,8 @@ bench: setup
 	$(PY) bench/reasoning.py
 	$(PY) bench/petri.py
 	$(PY) bench/runtime.py
+	$(PY) bench/campaign.py
+	$(PY) bench/discover.py
 
 clean:
 	rm -rf out .pytest_cache .hypothesis

@@ -584,8 +584,13 @@ def _run_folaga(args, out, journal) -> int:
     try:
         rospy.init_node("gozone", disable_signals=True)
         try:
+            settings = None
+            if getattr(args, "params", None):
+                from vehicles.folaga_model import read_parameter_file
+                settings = read_parameter_file(args.params).adapter_settings()
             vehicle = FolagaROS(origin=mission.origin,
-                                sensor_timeout=mission.safety.sensor_timeout)
+                                sensor_timeout=mission.safety.sensor_timeout,
+                                settings=settings)
             if watchdog is not None:  # up before the first command, or no run
                 watchdog.wait_up()
             vehicle.wait_ready()

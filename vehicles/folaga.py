@@ -374,10 +374,15 @@ class FolagaROS:
 
     def __init__(self, config: Optional[FolagaConfig] = None, *,
                  origin: Optional[Tuple[float, float]] = None, pd: Optional[HeadingPD] = None,
-                 ekf: Optional[HeadingEKF] = None, sensor_timeout: Optional[float] = None):
+                 ekf: Optional[HeadingEKF] = None, sensor_timeout: Optional[float] = None,
+                 settings: Optional[dict] = None):
         ros = self._ros = import_ros()
         rospy = self._rospy = ros.rospy
-        defaults = {} if sensor_timeout is None else {"sensor_timeout": sensor_timeout}
+        # Defaults from the mission and a parameter file (gozone identify's ``max_speed``,
+        # ``kp``, ``kd``); a ROS parameter set on the node still wins over them.
+        defaults = dict(settings or {})
+        if sensor_timeout is not None:
+            defaults["sensor_timeout"] = sensor_timeout
         self.config = cfg = (config.check() if config is not None
                              else FolagaConfig.from_params(rospy.get_param, defaults))
         self.origin = None if origin is None else (float(origin[0]), float(origin[1]))
