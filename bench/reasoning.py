@@ -111,14 +111,19 @@ def scipy_query(g, s, t, avoid):
     return float(dist[index[t]]), time.perf_counter() - t0
 
 
+SLOW = 8.0  # seconds: a stage this slow runs SLOW_RUNS times only, to keep the run short
+SLOW_RUNS = 3
+
+
 def timed(fn, repeat: int):
-    """(median, min, max) seconds of ``repeat`` calls, and the last result."""
+    """(median, min, max, runs) seconds of ``repeat`` calls (SLOW_RUNS when one call takes
+    more than SLOW seconds), and the last result."""
     times, result = [], None
-    for _ in range(repeat):
+    while len(times) < (SLOW_RUNS if times and times[0] > SLOW else repeat):
         t0 = time.perf_counter()
         result = fn()
         times.append(time.perf_counter() - t0)
-    return (statistics.median(times), min(times), max(times)), result
+    return (statistics.median(times), min(times), max(times), len(times)), result
 
 
 def run_size(n: int, repeat: int, tmp: str) -> dict:
@@ -144,7 +149,7 @@ def run_size(n: int, repeat: int, tmp: str) -> dict:
     for _ in range(repeat):
         nx_cost, dt = networkx_query(g, s, t, avoid)
         nx_times.append(dt)
-    warm_nx = (statistics.median(nx_times), min(nx_times), max(nx_times))
+    warm_nx = (statistics.median(nx_times), min(nx_times), max(nx_times), repeat)
     sp_times = []
     for _ in range(repeat):
         sp_cost, dt = scipy_query(g, s, t, avoid)
@@ -176,12 +181,16 @@ def run_size(n: int, repeat: int, tmp: str) -> dict:
                 cold_ours=cold_ours, cold_nx=cold_nx, first_ours=first_ours)
 
 
-def _cell(stat, scale=1.0, digits=2) -> str:
-    med, lo, hi = (x * scale for x in stat)
-    return f"{med:.{digits}f} ({lo:.{digits}f}-{hi:.{digits}f})"
+def _cell(stat, scale=1.0, digits=2, repeat=7) -> str:
+    med, lo, hi = (x * scale for x in stat[:3])
+    runs = "" if stat[3] == repeat else f", {stat[3]} runs"
+    return f"{med:.{digits}f} ({lo:.{digits}f}-{hi:.{digits}f}{runs})"
 
 
-def table(rows) -> str:
+def table(rows, repeat: int = 7) -> str:
+    def cell(stat, scale=1.0, digits=2):
+        return _cell(stat, scale, digits, repeat)
+
     head = ("| zones | steps | route steps | parse s: Go-Zone / PyYAML | build s: Prolog KB / "
             "DiGraph | warm query ms: Go-Zone / networkx (scipy floor) | cold query s, cached: "
             "`gozone query` / networkx + pickle | first `gozone query` s (writes the cache) |")
@@ -189,13 +198,13 @@ def table(rows) -> str:
     for r in rows:
         lines.append(
             f"| {r['zones']:,} | {r['steps']:,} | {r['route']} | "
-            f"{_cell(r['parse_ours'])} / {_cell(r['parse_nx'])} "
+            f"{cell(r['parse_ours'])} / {cell(r['parse_nx'])} "
             f"(x{r['parse_ours'][0] / r['parse_nx'][0]:.2f}) | "
-            f"{_cell(r['build_ours'], digits=3)} / {_cell(r['build_nx'], digits=3)} "
+            f"{cell(r['build_ours'], digits=3)} / {cell(r['build_nx'], digits=3)} "
             f"(x{r['build_ours'][0] / r['build_nx'][0]:.2f}) | "
-            f"{_cell(r['warm_ours'], 1e3, 1)} / {_cell(r['warm_nx'], 1e3, 1)} "
+            f"{cell(r['warm_ours'], 1e3, 1)} / {cell(r['warm_nx'], 1e3, 1)} "
             f"(x{r['warm_ours'][0] / r['warm_nx'][0]:.2f}; {r['floor'] * 1e3:.1f}) | "
-            f"{_cell(r['cold_ours'])} / {_cell(r['cold_nx'])} | {r['first_ours']:.1f} |")
+            f"{cell(r['cold_ours'])} / {cell(r['cold_nx'])} | {r['first_ours']:.1f} |")
     return "\n".join(lines)
 
 
@@ -215,10 +224,11 @@ def main(argv=None):
         for n in sizes:
             rows.append(run_size(n, repeat, tmp))
             print(f"  {n} zones done", file=sys.stderr)
-    out = table(rows)
+    out = table(rows, repeat)
     print(out)
     note = (f"Measured {time.strftime('%Y-%m-%d')} on {os.cpu_count()} cores, each cell the "
-            f"median of {repeat} runs (min-max in brackets); xN is Go-Zone / peer (below 1: "
+            f"median of {repeat} runs (min-max in brackets; a stage slower than {SLOW:g} s a run "
+            f"runs {SLOW_RUNS} times, as its cell says); xN is Go-Zone / peer (below 1: "
             "Go-Zone is faster). Query: `from S reach T avoiding Y` across the grid; all three "
             "agree on its cost. Parse: Go-Zone keeps every line number and checks every rule "
             "of the format, PyYAML's loader does neither. The cold query is a new process "
