@@ -46,18 +46,24 @@ say gozone query examples/bay.yaml "\"visit quay_e, cycle ne then reach dock avo
 $GZ query examples/bay.yaml "visit quay_e, cycle ne then reach dock avoiding cycle c" | tail -n 4
 
 # From a survey to a mission (issue 11): discover stable cycles on the bundled lake survey,
-# cover it, then plan, prove and fly the mission that discovery wrote.
+# cover it, prove the cycles' stability with intervals, then plan, prove and fly the mission.
 say gozone discover examples/survey.xyz --isobath 2 3 4 --max-cycles 6 -o out/lake.yaml --plot out/lake_discover.png
 $GZ discover examples/survey.xyz --isobath 2 3 4 --max-cycles 6 -o out/lake.yaml --plot out/lake_discover.png
 
-say gozone query out/lake.yaml "\"survey all\""
-$GZ query out/lake.yaml "survey all" | tail -n 3
+say gozone certify out/lake.yaml --heading-error 0.2 --depth-error 0.005 -o out/lake_certified.yaml
+rm -f out/lake_certified.yaml   # certify never overwrites
+# exit 1 says that some cycle is not certified (its line says which check failed): the copy
+# is written all the same, with certified: false for it
+$GZ certify out/lake.yaml --heading-error 0.2 --depth-error 0.005 -o out/lake_certified.yaml || [ $? -eq 1 ]
 
-say gozone validate out/lake.yaml "\"survey all 2 times\""
-$GZ validate out/lake.yaml "survey all 2 times"
+say gozone query out/lake_certified.yaml "\"survey all\""
+$GZ query out/lake_certified.yaml "survey all" | tail -n 3
 
-say gozone simulate out/lake.yaml "\"survey all 2 times\"" --plot out/lake.png
-$GZ simulate out/lake.yaml "survey all 2 times" --plot out/lake.png
+say gozone validate out/lake_certified.yaml "\"survey all 2 times\""
+$GZ validate out/lake_certified.yaml "survey all 2 times"
+
+say gozone simulate out/lake_certified.yaml "\"survey all 2 times\"" --plot out/lake.png
+$GZ simulate out/lake_certified.yaml "survey all 2 times" --plot out/lake.png
 
 printf '\nThe simulation plots are %s and %s; the discovery plot is %s\n' \
     "$(pwd)/out/ty_colo.png" "$(pwd)/out/lake.png" "$(pwd)/out/lake_discover.png"
