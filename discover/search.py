@@ -33,8 +33,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import itertools
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
 
 import numpy as np

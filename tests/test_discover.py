@@ -369,3 +369,13 @@ def test_discover_covers_a_given_area_and_says_how_much(survey_file, tmp_path):
                                       for c in doc["cycles"]])
     independent = tracks.buffer(15.0).intersection(shapely.from_wkt(area.read_text())).area
     assert cov["fraction"] == pytest.approx(independent / (400 * 200), abs=0.02)
+
+
+def test_no_stable_cycle_is_a_negative_answer(survey_file, tmp_path):
+    out_file = tmp_path / "none.yaml"
+    code, out, err = _gozone("discover", survey_file, "--isobath", "20", "-o", out_file,
+                             "--json")
+    assert code == 1 and not err
+    doc = json.loads(out)
+    assert doc["status"] == "no_cycles" and doc["cycles"] == [] and doc["mission"] is None
+    assert not out_file.exists()
