@@ -810,7 +810,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except ValueError as exc:  # the lower layers' input errors: bathymetry, journal
         if type(exc).__name__ not in ("BathymetryError", "JournalError", "BagError",
                                       "FaultError", "ParamsError", "IdentificationError",
-                                      "UnrunnableNet"):
+                                      "UnrunnableNet", "MissionNetError"):
             if os.environ.get("GOZONE_DEBUG"):
                 raise
             code = _error(out, wants_json, f"internal error: ValueError: {exc} "

@@ -123,6 +123,10 @@ def check_runnable(net: MissionNet, sensors=("echosounder",)) -> None:
             raise UnrunnableNet(f"net {name}: no place {p!r}")
     if not any(p.tokens for p in net.places.values()):
         raise UnrunnableNet(f"net {name}: the initial marking is empty")
+    try:
+        net.check_marking()  # one vehicle at one step
+    except ValueError as exc:
+        raise UnrunnableNet(str(exc)) from None
     out: dict[str, list] = {p: [] for p in net.places}
     for t in net.transitions.values():
         lo, hi = t.interval

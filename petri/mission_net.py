@@ -65,10 +65,15 @@ from .guards import (Action, AfterElapsed, AfterMeasured, Finish, Guard, Isobath
 from .ptnet import PtNet
 
 __all__ = ["NetPlace", "NetTransition", "MissionNet", "build_mission_net", "MIN_EXPECTED",
-           "AUX_ROLES"]
+           "AUX_ROLES", "MissionNetError"]
 
 MIN_EXPECTED = 1.0  # seconds: the least expected duration a step is given (zero-length steps)
 #: Roles of the places that hold clocks rather than the vehicle's step.
+class MissionNetError(ValueError):
+    """A net that claims to be a Go-Zone mission net (its PNML carries gozone tool data) but
+    is not one this program builds or runs: bad input, not a bug."""
+
+
 AUX_ROLES = frozenset({"clock", "late", "endurance", "overdue"})
 
 
@@ -235,6 +240,23 @@ class MissionNet:
         a = net.annotations
         if not a.get("gozone_net"):
             raise ValueError("not a Go-Zone mission net (no gozone annotations)")
+        try:
+            m = cls._read_ptnet(net, a)
+        except MissionNetError:
+            raise
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise MissionNetError(f"net {net.id}: Go-Zone annotations that this program "
+                                  f"cannot read ({type(exc).__name__}: {exc})") from None
+        for t in net.transitions:
+            for p, w in list(net.inputs(t).items()) + list(net.outputs(t).items()):
+                if w != 1:
+                    raise MissionNetError(f"net {net.id}: arc {p} - {t} has weight {w}; a "
+                                          "mission net's arcs all have weight 1")
+        m.check_marking()
+        return m
+
+    @classmethod
+    def _read_ptnet(cls, net: PtNet, a: dict) -> "MissionNet":
         m = cls(net.id, query=a.get("query", ""), goal=a.get("goal", "done"),
                 abort=a.get("abort", "abort"), forbidden=set(a.get("forbidden", ())),
                 variables=set(a.get("variables", ())), safety=dict(a.get("safety") or {}))
@@ -256,6 +278,32 @@ class MissionNet:
                                            ta.get("role", "arrive"), int(ta.get("step", 0)),
                                            ta.get("fault")))
         return m
+
+    def check_marking(self) -> None:
+        """Check the initial marking is a mission's: one vehicle at one step.
+
+        At most one token a place; exactly one step (or arming) place marked, or the goal
+        alone (a plan with no step); never ``abort``. Clock places may hold their token.
+
+        Raises
+        ------
+        MissionNetError
+            Naming the first place that breaks the rule.
+        """
+        for p in self.places.values():
+            if p.tokens > 1:
+                raise MissionNetError(f"net {self.name}: place {p.id} holds {p.tokens} tokens; "
+                                      "a mission net holds at most one token a place (one "
+                                      "vehicle, one step at a time)")
+        running = [p.id for p in self.places.values()
+                   if p.tokens and p.role not in AUX_ROLES and p.role != "abort"]
+        if self.abort in self.places and self.places[self.abort].tokens:
+            raise MissionNetError(f"net {self.name}: the abort place {self.abort} is marked "
+                                  "at the start")
+        if len(running) != 1:
+            raise MissionNetError(f"net {self.name}: a mission starts in exactly one step; "
+                                  f"this net marks {len(running)}: "
+                                  f"{', '.join(running) or 'none'}")
 
     def __repr__(self) -> str:
         return (f"MissionNet({self.name!r}, {len(self.places)} places, "

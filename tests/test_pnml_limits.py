@@ -124,3 +124,52 @@ def test_cli_max_memory_gives_an_incomplete_report_exit_3(tmp_path, capsys):
 def test_bad_memory_sizes_are_refused(text):
     with pytest.raises(ValueError):
         parse_memory(text)
+
+
+def _mission_pnml(tmp_path, edit):
+    import re
+    from petri.mission_net import build_mission_net
+    from petri.pnml import pnml_string
+    from reasoning import Reasoner, load_mission
+    mission = load_mission("examples/ty_colo.yaml")
+    with Reasoner(mission) as reasoner:
+        plan = reasoner.query("reach c1")
+    text = pnml_string(build_mission_net(plan, mission).to_ptnet())
+    changed = edit(text, re)
+    assert changed != text
+    f = tmp_path / "m.pnml"
+    f.write_text(changed)
+    return f
+
+
+@pytest.mark.parametrize("edit, message", [
+    # two tokens in the first step: two vehicles, or one vehicle twice
+    (lambda t, re: re.sub(r"(<initialMarking>\s*<text>)1(</text>)", r"\g<1>2\2", t, count=1),
+     "holds 2 tokens"),
+    # the abort place marked at the start
+    (lambda t, re: re.sub(r'(<place id="abort">)', r"\1<initialMarking><text>1</text>"
+                                                    r"</initialMarking>", t, count=1),
+     "abort place"),
+    # an arc of weight 2
+    (lambda t, re: re.sub(r"(<arc [^>]*>)", r"\1<inscription><text>2</text></inscription>",
+                          t, count=1), "weight 2"),
+])
+def test_a_go_zone_pnml_that_is_no_mission_net_is_bad_input(tmp_path, capsys, edit, message):
+    f = _mission_pnml(tmp_path, edit)
+    assert main(["validate", "--pnml", str(f)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and "internal" not in err[0]
+
+
+def test_the_supervisor_refuses_a_multi_token_mission_net():
+    from gozone_runtime.supervisor import Supervisor, UnrunnableNet
+    from petri.mission_net import MissionNet, build_mission_net
+    from reasoning import Reasoner, load_mission
+    mission = load_mission("examples/ty_colo.yaml")
+    with Reasoner(mission) as reasoner:
+        net = build_mission_net(reasoner.query("reach c1"), mission)
+    doc = net.to_dict()
+    first = next(p for p in doc["places"] if p["tokens"] and p.get("role") == "step")
+    first["tokens"] = 2
+    with pytest.raises(UnrunnableNet, match="holds 2 tokens"):
+        Supervisor(MissionNet.from_dict(doc))
