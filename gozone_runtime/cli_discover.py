@@ -227,6 +227,35 @@ def flies(bathy, cycle, *, speed: float = 1.0, min_depth: float = 0.5, laps: int
         if not (last <= 5.0 or last <= 0.6 * first):
             return f"its spread does not shrink ({first:.1f} m to {last:.1f} m, mean over " \
                    "the zones)"
+    # the capture radius, checked in the same simulator: starts 0.8 r away on two sides
+    # must end where the run from the zone ends (within twice its own last spread, 6 m at
+    # least); if not, the radius is halved once, and the cycle rejected if that fails too
+    settled = {k: a[-1] for k, a in report.arrivals.items() if a}
+    for attempt in range(2):
+        r = 0.8 * cycle.capture_radius
+        ok = True
+        for angle in (45.0, 225.0):
+            off = (r * math.sin(math.radians(angle)), r * math.cos(math.radians(angle)))
+            other = simulate(net, (z.east, z.north), bathy, SimOptions(seed=seed, offset=off))
+            if other.status != "done":
+                ok = False
+                break
+            for k, a in other.arrivals.items():
+                if k in settled and a:
+                    tol = max(6.0, 2.0 * max(report.spread.get(k, [0.0])[-1:] or [0.0]))
+                    if math.hypot(a[-1]["east"] - settled[k]["east"],
+                                  a[-1]["north"] - settled[k]["north"]) > tol:
+                        ok = False
+            if not ok:
+                break
+        if ok:
+            return None
+        if attempt == 0:
+            cycle.capture_radius *= 0.5
+            cycle.capture_radii = tuple(min(v, cycle.capture_radius)
+                                        for v in cycle.capture_radii)
+    return f"starts within its capture radius ({cycle.capture_radius:.1f} m) do not settle " \
+        "on it in the simulator"
     return None
 
 
