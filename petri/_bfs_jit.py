@@ -13,21 +13,22 @@ first run pays the compilation (a few seconds).
 
 from __future__ import annotations
 
-import numpy as np
+import importlib.util
 
-try:  # pragma: no cover - depends on what is installed
-    import numba
-except ImportError:  # pragma: no cover
-    numba = None
+import numpy as np
 
 __all__ = ["available", "bfs"]
 
 OK, OVERFLOW = 0, 1
 
 
+_AVAILABLE = importlib.util.find_spec("numba") is not None
+_compiled = None  # numba is imported on first use: it costs a few tenths of a second
+
+
 def available() -> bool:
-    """Whether the compiled loop can be used (numba imports)."""
-    return numba is not None
+    """Whether the compiled loop can be used (numba is installed)."""
+    return _AVAILABLE
 
 
 def _bfs(initial, h0, in_ptr, in_place, in_weight, d_ptr, d_place, d_value, hash_delta,
@@ -148,12 +149,13 @@ def _bfs(initial, h0, in_ptr, in_place, in_weight, d_ptr, d_place, d_value, hash
             parents, via, ever)
 
 
-_compiled = numba.njit(cache=True, nogil=True)(_bfs) if numba is not None else None
-
-
 def bfs(initial: np.ndarray, h0: int, in_ptr, in_place, in_weight, d_ptr, d_place, d_value,
         hash_delta, limit, top):
     """Run the compiled loop; see the module docstring. ``limit`` < 0 for none; ``top`` the
     largest token count the markings' dtype holds (beyond it: status OVERFLOW)."""
+    global _compiled
+    if _compiled is None:
+        import numba
+        _compiled = numba.njit(cache=True, nogil=True)(_bfs)
     return _compiled(initial, np.uint64(h0), in_ptr, in_place, in_weight, d_ptr, d_place,
                      d_value, hash_delta, np.int64(limit), np.int64(top))
