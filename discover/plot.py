@@ -1,10 +1,11 @@
 """The discovery plot: bathymetry, the isobaths used, every cycle with its capture region, and
 the coverage (``gozone discover --plot``).
 
-Each cycle is drawn as its closed track (one colour per cycle) with its zones numbered, its
+The stable cycles found but not chosen are thin grey dashed tracks. Each chosen cycle is drawn
+as its closed track (one colour per cycle) with its zones numbered, its
 footprint (track buffered by half the swath) shaded lightly, its capture arcs (the parts of
 the isobath from which flying the cycle converges) drawn thick in the same colour, and a
-dashed circle of its capture radius around each zone. Transitions are grey arrows; the area to
+dashed circle of its capture radius around each zone. Transitions are black arrows; the area to
 cover is outlined in black.
 """
 
@@ -49,8 +50,15 @@ def plot_discovery(path, bathymetry, found: dict, isobaths, swath: float) -> Non
             xs, ys = g.exterior.xy
             ax.plot(xs, ys, color="black", linewidth=0.8)
     colours = plt.get_cmap("tab10")
+    chosen = {id(c) for c in found["cycles"]}
+    others = [c for c in found.get("candidates", []) if id(c) not in chosen]
+    for j, c in enumerate(others):  # stable cycles found but not chosen: thin and grey
+        tr = c.track
+        ax.plot(tr[:, 0], tr[:, 1], "--", color="0.45", linewidth=0.6,
+                label="other stable cycles found" if j == 0 else None)
+    palette = [colours(i) for i in (0, 1, 2, 4, 5, 6, 8, 9)]  # red is the isobaths'
     for k, c in enumerate(found["cycles"]):
-        col = colours(k % 10)
+        col = palette[k % len(palette)]
         fp = footprint(c, swath)
         for g in getattr(fp, "geoms", [fp]):
             if g.geom_type == "Polygon":
