@@ -211,7 +211,7 @@ def fixed_points(iso: Isobath, headings: Sequence[float], *, spacing: Optional[f
     t_lo, t_hi = np.zeros(len(i)), np.ones(len(i))
     alive = np.ones(len(i), dtype=bool)
     ref = sig[i]
-    for _ in range(16):  # 2^-16 of a start spacing
+    for _ in range(8):  # 2^-8 of a start spacing, then a secant step
         t = 0.5 * (t_lo + t_hi)
         fm, okm, sm, _ = G(iso.arc_add(lo, t * width, c), c)
         good = okm & (sm == ref).all(axis=1)

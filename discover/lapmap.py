@@ -219,8 +219,11 @@ class Isobath:
             grown[:, 1:] |= grown[:, :-1].copy()
             grown[:, :-1] |= grown[:, 1:].copy()
             unknown = grown
-        zb = np.where(unknown, -1.0, z)
-        gen_b = contourpy.contour_generator(grid.x, grid.y, zb, line_type="Separate")
+        if unknown.any():
+            zb = np.where(unknown, -1.0, z)
+            gen_b = contourpy.contour_generator(grid.x, grid.y, zb, line_type="Separate")
+        else:  # every node known: the same contour generator gives the safety depth too
+            gen_b = gen
         blk = [np.asarray(p, dtype=float) for p in gen_b.lines(self.min_depth) if len(p) >= 2]
         if blk:
             self._ba = np.concatenate([p[:-1] for p in blk])
