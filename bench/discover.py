@@ -133,7 +133,7 @@ def main(argv=None):
     if args.quick:
         sizes, lists, repeats = [(131, 2), (250, 1)], LISTS[:2], 3
     else:
-        sizes, lists, repeats = [(250, 3), (500, 1), (1000, 1)], LISTS, 5
+        sizes, lists, repeats = [(250, 3), (500, 3), (1000, 3)], LISTS, 5
     rows = []
     for n, ref_repeats in sizes:
         r = case(n, lists, repeats, ref_repeats)
@@ -147,9 +147,10 @@ def main(argv=None):
     all_found = all(r["matched"] == r["ref_raw"] for r in rows)
     note = (f"Measured {time.strftime('%Y-%m-%d')} on {os.cpu_count()} cores"
             f"{' (--quick)' if args.quick else ''}. Brute force: {REF_STARTS} starts, "
-            f"m = {LAPS} laps, one run per grid where the table shows one number (its lines "
-            f"cost the grid's area each: {big['lines']:,} lines on the largest grid); Go-Zone: "
-            f"median of {repeats} runs, one start per cell of isobath. Every cycle the brute "
+            f"m = {LAPS} laps, median (min-max) of {big['ref_runs']} runs, one where the table shows "
+            f"one number (its lines cost the grid's area each: {big['lines']:,} lines on the "
+            f"largest grid); Go-Zone: median of {repeats} runs, one start per cell of isobath, "
+            "the isobath's construction included. Every cycle the brute "
             f"force found was {'' if all_found else 'NOT '}found by Go-Zone; Go-Zone also finds "
             "the weakly contracting cycles that the pixel grid hides from the brute force "
             "(a lap factor near 1 leaves a wobble of a pixel or two that never settles). "
