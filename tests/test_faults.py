@@ -8,7 +8,9 @@ bundled missions ends in a safe stop, and clock jumps change nothing.
 - a clock stepped back 30 s or forward 1 h at the same instants neither fires nor postpones a
   step: the run fires the very transitions of the fault-free run at the same true times, and
   the events show the jump;
-- a shoreward leg whose echosounder dies anywhere along it stops before ``safety.min_depth``.
+- a shoreward leg whose echosounder dies anywhere along it stops before ``safety.min_depth``;
+- a sounder frozen while the detector counts its confirmations fires no arrival on the repeats;
+- the Folaga model passes the same checks at three steps.
 
 The table of outcomes in docs/runtime.md is this campaign's; rerun it with
 ``.venv/bin/python tests/test_faults.py --write-docs``.
