@@ -91,6 +91,8 @@ def why_excluded(headings: Sequence[float]) -> Optional[str]:
     'legs 1 and 2 are opposite (0 and 180)'
     >>> why_excluded([0, 45, 90])
     'every heading lies within a half-plane: the legs cannot close'
+    >>> why_excluded([0, 90])
+    'every heading lies within a half-plane: the legs cannot close'
     >>> why_excluded([0, 120, 240]) is None
     True
     """
@@ -109,7 +111,7 @@ def why_excluded(headings: Sequence[float]) -> Optional[str]:
     # 180 degrees or more between consecutive directions
     s = sorted(h)
     gaps = [(s[(i + 1) % n] - s[i]) % 360.0 for i in range(n)]
-    if max(gaps) >= 180.0 - 1e-9 and n > 2:
+    if max(gaps) >= 180.0 - 1e-9:  # two legs close only when opposite: excluded above
         return "every heading lies within a half-plane: the legs cannot close"
     return None
 

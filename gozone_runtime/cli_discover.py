@@ -77,7 +77,8 @@ def register(sub) -> None:
                    help="heading lists, nautical degrees (repeatable; default: the lists of "
                         "3 and 4 headings on the --lattice)")
     c.add_argument("--lattice", type=_positive, default=45.0, metavar="DEG",
-                   help="degrees between the headings of the searched lists (default 45)")
+                   help="degrees between the headings of the searched lists, rounded to a "
+                        "divisor of 360 (default 45)")
     c.add_argument("--area", metavar="F", help="polygon to cover, GeoJSON or WKT, mission "
                    "metres (default: the whole navigable area)")
     c.add_argument("--swath", type=_positive, default=20.0, metavar="W",
