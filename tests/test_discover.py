@@ -379,3 +379,19 @@ def test_no_stable_cycle_is_a_negative_answer(survey_file, tmp_path):
     doc = json.loads(out)
     assert doc["status"] == "no_cycles" and doc["cycles"] == [] and doc["mission"] is None
     assert not out_file.exists()
+
+
+def test_a_leg_across_a_shoal_ends_going_deeper_unless_the_shoal_is_too_shallow():
+    """A round shoal rising to 2 m in 5 m of water: from its 3 m isobath, a leg across the
+    top ends on the far side going deeper; with a safety depth of 2.5 m the top blocks it."""
+    def depth(e, n):
+        return 5.0 - 3.0 * np.exp(-(e ** 2 + n ** 2) / (2 * 30.0 ** 2))
+
+    b = Bathymetry.from_function(depth, (-100, -100, 100, 100), 1.0)
+    radius = 30.0 * math.sqrt(2 * math.log(3.0 / 2.0))  # where the depth is 3 m
+    iso = Isobath(b, 3.0, min_depth=0.5)
+    hit = iso.cast(np.array([-radius]), np.array([0.0]), 90.0)
+    assert hit.ok[0] and hit.going[0] == 1
+    assert hit.east[0] == pytest.approx(radius, abs=0.1)
+    blocked = Isobath(b, 3.0, min_depth=2.5)
+    assert not blocked.cast(np.array([-radius]), np.array([0.0]), 90.0).ok[0]
