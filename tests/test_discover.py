@@ -390,8 +390,9 @@ def test_a_leg_across_a_shoal_ends_going_deeper_unless_the_shoal_is_too_shallow(
     b = Bathymetry.from_function(depth, (-100, -100, 100, 100), 1.0)
     radius = 30.0 * math.sqrt(2 * math.log(3.0 / 2.0))  # where the depth is 3 m
     iso = Isobath(b, 3.0, min_depth=0.5)
-    hit = iso.cast(np.array([-radius]), np.array([0.0]), 90.0)
+    # just inside the 3 m ring (over the shoal), heading east across its top
+    hit = iso.cast(np.array([-radius + 0.5]), np.array([0.0]), 90.0)
     assert hit.ok[0] and hit.going[0] == 1
     assert hit.east[0] == pytest.approx(radius, abs=0.1)
     blocked = Isobath(b, 3.0, min_depth=2.5)
-    assert not blocked.cast(np.array([-radius]), np.array([0.0]), 90.0).ok[0]
+    assert not blocked.cast(np.array([-radius + 0.5]), np.array([0.0]), 90.0).ok[0]
