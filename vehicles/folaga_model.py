@@ -531,10 +531,11 @@ class FolagaSim(SimVehicle):
             self._u1 = self.pd(heading, ekf.heading, ekf.rate)
 
     def _control(self) -> None:
-        z = self._compass = self._compass_heading()
         ekf = self.ekf
         ekf.predict(self._ctrl_dt)
-        ekf.correct(z)
+        if not self.compass_silent():  # a compass fault blinds the on-board EKF as well
+            z = self._compass = self._compass_heading()
+            ekf.correct(z)
         target = self._target
         self._u1 = 0.0 if target is None else self.pd(target, ekf.heading, ekf.rate)
 

@@ -458,17 +458,20 @@ class SimVehicle:
 
     # -- the protocol ---------------------------------------------------------------------
 
+    def compass_silent(self) -> bool:
+        """Whether a compass fault silences the compass now (true simulated time)."""
+        t = self._t
+        for a, b in self._compass_faults:
+            if a <= t < b:
+                return True
+        return False
+
     def observe(self) -> Observation:
         """What the vehicle knows now: time on its clock, the latest echosounder reading, the
         compass heading (true heading plus ``compass_sigma`` noise; None under a compass
         fault), the manual flag and the true position (for logs)."""
-        heading = self._heading_reading()
+        heading = None if self.compass_silent() else self._heading_reading()
         t = self._t
-        if self._compass_faults:
-            for a, b in self._compass_faults:
-                if a <= t < b:
-                    heading = None
-                    break
         return Observation(t=self.clock if self._clock_jumps else t, depth=self._depth,
                            heading=heading, manual=self.manual, east=self._x, north=self._y)
 
