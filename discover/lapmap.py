@@ -97,6 +97,27 @@ class Grid:
         north_ = z[j + 1, i] + (z[j + 1, i + 1] - z[j + 1, i]) * tx
         return np.where(inside, south + (north_ - south) * ty, np.nan)
 
+    def smoothed(self, sigma: float) -> "Grid":
+        """The grid low-passed by a Gaussian of ``sigma`` metres (unknown nodes stay unknown
+        and do not leak into their neighbours: a normalised convolution over known nodes).
+
+        A survey's noise makes its isobaths wiggle at the grid's scale, and a wiggle turns a
+        smooth lap map into one that jumps; the vehicle's detector (hysteresis, confirmation)
+        does not see those wiggles. Discovery models the bottom smoothed, then flies what it
+        found over the bottom as it is.
+        """
+        from scipy.ndimage import gaussian_filter
+
+        if not sigma > 0:
+            return self
+        known = np.isfinite(self.z)
+        s = (sigma / self.dy, sigma / self.dx)
+        weight = gaussian_filter(known.astype(float), s, mode="nearest")
+        total = gaussian_filter(np.where(known, self.z, 0.0), s, mode="nearest")
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = np.where(known, total / weight, np.nan)
+        return Grid(type("Smoothed", (), {"x": self.x, "y": self.y, "depths": z})())
+
     def water(self, min_depth: float) -> np.ndarray:
         """Nodes where the vehicle may go: known, and at least ``min_depth`` deep."""
         with np.errstate(invalid="ignore"):

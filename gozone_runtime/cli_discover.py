@@ -102,6 +102,10 @@ def register(sub) -> None:
     c.add_argument("--min-depth", type=_non_negative, default=0.5, metavar="M",
                    help="shallowest water a leg may cross, the mission's safety.min_depth "
                         "(default 0.5)")
+    c.add_argument("--smooth", type=_non_negative, default=None, metavar="M",
+                   help="model the bottom smoothed by a Gaussian of M metres to find the "
+                        "cycles, which are then flown over the bottom as it is (default: two "
+                        "grid cells; 0: no smoothing)")
     c.add_argument("--kriging", choices=["ordinary"], default=None,
                    help="grid a point file by ordinary kriging (pykrige) instead of linear "
                         "interpolation")
@@ -123,7 +127,8 @@ def register(sub) -> None:
 
 def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, swath=20.0,
              speed=1.0, max_cycles=6, min_side=40.0, min_distance=30.0, max_lap_factor=0.9,
-             min_depth=0.5, min_capture=10.0, min_angle=20.0, map=map) -> dict:
+             min_depth=0.5, min_capture=10.0, min_angle=20.0, smooth=None,
+             map=map) -> dict:
     """The whole discovery on a loaded bathymetry; returns the pieces the command reports.
 
     Returns
@@ -138,11 +143,12 @@ def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, sw
     from discover.transitions import connect
 
     grid = Grid(bathy)
+    model = grid.smoothed(2.0 * grid.cell if smooth is None else smooth)
     options = SearchOptions(isobaths=list(isobaths), heading_lists=heading_lists,
                             lattice=lattice, min_depth=min_depth, max_lap_factor=max_lap_factor,
                             min_side=min_side, min_distance=min_distance,
                             min_capture=min_capture, min_angle=min_angle)
-    candidates = search(grid, options, map=map)
+    candidates = search(model, options, map=map)
     region = area if area is not None else navigable_area(grid, min_depth)
     # choose, then fly each chosen cycle in the project's simulator (supervisor, detector,
     # the Folaga's turns): a cycle the vehicle cannot keep (it drifts onto a shoal, its spread
@@ -182,7 +188,7 @@ def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, sw
         coverage = dict(coverage)
         coverage["fraction"] = covered_fraction(kept, region, swath)
         coverage["covered"] = coverage["fraction"] * coverage["area"]
-    capture_arcs(grid, kept, min_depth)
+    capture_arcs(model, kept, min_depth)
     return {"candidates": candidates, "cycles": kept, "transitions": transitions,
             "coverage": coverage, "area": region, "dropped": dropped, "grid": grid,
             "rejected": [(c, flown.get(id(c))) for c in rejected]}
@@ -306,7 +312,7 @@ def cmd_discover(args, out) -> int:
                         max_cycles=args.max_cycles, min_side=args.min_side,
                         min_distance=args.min_distance, max_lap_factor=args.max_lap_factor,
                         min_depth=args.min_depth, min_capture=args.min_capture,
-                        min_angle=args.min_angle, map=mapper)
+                        min_angle=args.min_angle, smooth=args.smooth, map=mapper)
 
     if args.scheduler or args.workers:
         from .executor import open_executor_from_args
