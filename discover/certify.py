@@ -101,13 +101,39 @@ class NotCertifiable(ValueError):
 
 
 def _codac():
-    """codac, imported lazily: netCDF4 first (codac loaded before it crashes the process)."""
+    """codac, imported lazily: netCDF4 first (codac loaded before it crashes the process),
+    and the processor's rounding mode put back after the import (loading codac switches the
+    whole process to rounding upward)."""
     try:  # pragma: no cover - depends on what is installed
         import netCDF4  # noqa: F401
     except ImportError:  # pragma: no cover
         pass
+    import sys
+    if "codac" in sys.modules:
+        return sys.modules["codac"]
+    libm = _libm()
+    mode = libm.fegetround() if libm else None
     import codac
+    if mode is not None:
+        libm.fesetround(mode)
     return codac
+
+
+def _libm():
+    """The C maths library (fegetround / fesetround), or None where it cannot be had."""
+    global _LIBM
+    if _LIBM is None:
+        import ctypes
+        import ctypes.util
+        try:
+            _LIBM = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
+            _LIBM.fegetround()
+        except (OSError, AttributeError):  # pragma: no cover - no C library to ask
+            _LIBM = False
+    return _LIBM or None
+
+
+_LIBM = None
 
 
 class _UpwardRounding:
@@ -125,17 +151,13 @@ class _UpwardRounding:
     def __enter__(self):
         cls = type(self)
         if cls._libm is None:
-            import ctypes
-            import ctypes.util
-            try:
-                cls._libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
+            cls._libm = _libm() or False
+            if cls._libm:
                 before = cls._libm.fegetround()
                 c = _codac()
                 _ = c.Interval(1.0) / c.Interval(3.0)  # codac switches to its mode here
                 cls._upward = cls._libm.fegetround()
                 cls._libm.fesetround(before)
-            except (OSError, AttributeError):  # pragma: no cover - no C library to ask
-                cls._libm = False
         self.saved = cls._libm.fegetround() if cls._libm else None
         if cls._libm and cls._upward is not None:
             cls._libm.fesetround(cls._upward)

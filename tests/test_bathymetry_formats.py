@@ -3,6 +3,8 @@ data and the grid's edge never make a false bounce; ordinary kriging; one-line e
 
 from __future__ import annotations
 
+import importlib.util
+
 import netCDF4  # noqa: F401  - before anything that could bring codac in (codac first crashes)
 
 import math
@@ -593,7 +595,8 @@ def test_longitudes_from_0_to_360(tmp_path, loaded):
 
 def test_netcdf4_after_codac_is_an_error_not_a_crash(files):
     # importing netCDF4 after codac crashes the process: the reader refuses instead
-    pytest.importorskip("codac")
+    if importlib.util.find_spec("codac") is None:  # not importorskip: importing codac here
+        pytest.skip("codac is not installed")       # would switch this process's rounding
     code = ("import codac, sys\n"
             "from vehicles.bathymetry import Bathymetry, BathymetryError\n"
             f"print(Bathymetry.load({files['geo3.nc']!r}).known.any())\n"   # NetCDF 3: fine

@@ -465,3 +465,13 @@ def test_water_shallower_than_the_safety_depth_is_no_bounce(parabola_bottom):
                                              "detection:"), "tri.yaml")
     cert = certify_cycle(mission, "tri", parabola_bottom)
     assert not cert.certified and cert.failed == NO_BOUNCE and "b -> c" in cert.reason
+
+
+def test_the_process_still_rounds_to_nearest_after_codac(certified):
+    # codac switches the processor to rounding upward when it loads and when it computes;
+    # the certificate confines that to the proof, so every other float of the process (a
+    # plan's cost, a simulation) comes out as it would without codac.
+    from discover.certify import _codac
+    _codac()
+    assert repr(sum([0.1] * 10)) == "0.9999999999999999"  # 1.0000000000000007 rounding up
+    assert 1.0 / 3.0 == 0.3333333333333333
