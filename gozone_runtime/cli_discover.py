@@ -383,8 +383,15 @@ def _print(out, args, found, isobaths, written) -> None:
     out.text(f"{args.bathymetry}: isobaths {', '.join(f'{d:g}' for d in isobaths)} m: "
              f"{len(found['candidates'])} stable cycles found, {len(cycles)} chosen")
     if not cycles:
-        out.text("no stable cycle found: try other isobaths (--isobath), heading lists "
-                 "(--headings, --lattice) or a smaller --min-side")
+        if found["candidates"]:
+            out.text(f"none of the {len(found['candidates'])} stable cycles found could be "
+                     "used: none covers --area, or none flies in the simulator")
+            for c, why in found.get("rejected", []):
+                heads = ",".join(f"{h:g}" for h in c.headings)
+                out.text(f"rejected a cycle on {c.isobath:g} m, headings {heads}: {why}")
+        else:
+            out.text("no stable cycle found: try other isobaths (--isobath), heading lists "
+                     "(--headings, --lattice) or a smaller --min-side")
         return
     out.text("")
     out.text("cycle  isobath  headings            lap factor  capture m  perimeter m  lap s")

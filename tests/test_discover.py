@@ -396,3 +396,25 @@ def test_a_leg_across_a_shoal_ends_going_deeper_unless_the_shoal_is_too_shallow(
     assert hit.east[0] == pytest.approx(radius, abs=0.1)
     blocked = Isobath(b, 3.0, min_depth=2.5)
     assert not blocked.cast(np.array([-radius + 0.5]), np.array([0.0]), 90.0).ok[0]
+
+
+def test_the_smoothed_model_keeps_unknown_ground_unknown():
+    x = np.arange(0.0, 50.0)
+    y = np.arange(0.0, 40.0)
+    z = np.tile(3.0 + 0.0 * x, (len(y), 1))
+    z[10:15, 20:30] = np.nan
+    z[30:, :] = 0.0  # a shore
+    grid = Grid(type("B", (), {"x": x, "y": y, "depths": z})())
+    smooth = grid.smoothed(3.0)
+    assert np.array_equal(np.isnan(smooth.z), np.isnan(z))
+    # unknown nodes do not pull their neighbours: flat water next to the hole stays flat
+    assert smooth.z[12, 18] == pytest.approx(3.0)
+    assert smooth.z[5, 5] == pytest.approx(3.0) and smooth.z[39, 5] < 0.5
+    assert grid.smoothed(0.0) is grid
+
+
+def test_discover_on_an_area_no_cycle_covers(survey_file, tmp_path):
+    area = tmp_path / "far.wkt"
+    area.write_text("POLYGON ((5000 5000, 5100 5000, 5100 5100, 5000 5100, 5000 5000))")
+    code, out, err = _gozone("discover", survey_file, "--isobath", "3", "--area", area)
+    assert code == 1 and "none covers --area" in out
