@@ -418,3 +418,30 @@ def test_discover_on_an_area_no_cycle_covers(survey_file, tmp_path):
     area.write_text("POLYGON ((5000 5000, 5100 5000, 5100 5100, 5000 5100, 5000 5000))")
     code, out, err = _gozone("discover", survey_file, "--isobath", "3", "--area", area)
     assert code == 1 and "none covers --area" in out
+
+
+def test_a_transition_lands_inside_the_capture_radius_and_never_crosses_land():
+    from discover.transitions import find_transition
+
+    def depth(e, n):  # 5 m of water, a dry bar along east = 100 for north < 80
+        bar = (np.abs(e - 100.0) < 5.0) & (n < 80.0)
+        return np.where(bar, 0.0, 5.0)
+
+    grid = Grid(Bathymetry.from_function(depth, (-50, -50, 250, 150), 1.0))
+    t = find_transition(grid, (0.0, 100.0), 0.0, (200.0, 120.0), 10.0)
+    assert t is not None and t["miss"] <= 5.0
+    # flown again, independently, the leg ends where it says
+    from vehicles.protocol import Command
+    from vehicles.sim import FOLAGA, KinematicSim
+
+    class Seabed:
+        def depth(self, e, n):
+            return float(grid.depth_many(e, n))
+
+    sim = KinematicSim(Seabed(), profile=FOLAGA, speed=1.0, dt=0.2, east=0.0, north=100.0,
+                       heading=0.0, depth_sigma=0.0, seed=0)
+    sim.command(Command(heading=t["heading"], speed=1.0))
+    sim.advance(t["elapsed"])
+    assert math.hypot(sim.east - 200.0, sim.north - 120.0) <= 5.0
+    # straight through the bar: refused
+    assert find_transition(grid, (0.0, 0.0), 90.0, (200.0, 0.0), 10.0) is None
