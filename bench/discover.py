@@ -147,13 +147,14 @@ def main(argv=None):
     all_found = all(r["matched"] == r["ref_raw"] for r in rows)
     note = (f"Measured {time.strftime('%Y-%m-%d')} on {os.cpu_count()} cores"
             f"{' (--quick)' if args.quick else ''}. Brute force: {REF_STARTS} starts, "
-            f"m = {LAPS} laps, median (min-max) of {big['ref_runs']} runs, one where the table shows "
-            f"one number (its lines cost the grid's area each: {big['lines']:,} lines on the "
-            f"largest grid); Go-Zone: median of {repeats} runs, one start per cell of isobath, "
-            "the isobath's construction included. Every cycle the brute "
-            f"force found was {'' if all_found else 'NOT '}found by Go-Zone; Go-Zone also finds "
-            "the weakly contracting cycles that the pixel grid hides from the brute force "
-            "(a lap factor near 1 leaves a wobble of a pixel or two that never settles). "
+            f"m = {LAPS} laps, median (min-max) of {big['ref_runs']} runs, one where the table "
+            f"shows one number (its lines cost the grid's area each: {big['lines']:,} lines on "
+            f"the largest grid); Go-Zone: median of {repeats} runs, one start per cell of "
+            "isobath, the isobath's construction included. Every cycle the brute force found "
+            f"was {'' if all_found else 'NOT '}found by Go-Zone (tests/test_discover.py checks "
+            "the converse for clearly contracting cycles; only the lap map sees the cycles "
+            "whose lap factor is near 1, whose pixel wobble never settles, and those perched on "
+            "a corner of the isobath). "
             f"On the largest grid Go-Zone is {big['ref_s'] / big['our_s']:,.0f}x faster "
             "(target 100x at 1000 x 1000).")
     print(note)

@@ -149,7 +149,7 @@ class BruteForce:
     # -- cycles --------------------------------------------------------------------------
 
     def stable_cycles(self, starts, headings: Sequence[float], *, laps: int = 8,
-                      eps: float = 1.5, neighbourhood: float = 6.0,
+                      eps: float = 2.5, neighbourhood: float = 6.0,
                       min_travel: float = 3.0) -> list:
         """The stable cycles reached from ``starts`` (pixels).
 

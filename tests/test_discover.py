@@ -118,20 +118,32 @@ def test_lap_factor_matches_a_finite_difference_of_the_lap_map(iso):
 
 # -- the report's brute force ----------------------------------------------------------------
 
-def test_every_brute_force_cycle_is_found_by_the_lap_map(lake, iso):
+def test_the_lap_map_and_the_brute_force_find_the_same_cycles(lake, iso):
+    """Every cycle the brute force finds, the lap map finds; every cycle the lap map finds
+    that contracts clearly (lap factor <= 0.8) and holds its starts (a capture radius of two
+    cells or more), the brute force finds. (Weakly contracting cycles and cycles perched on a
+    corner of the isobath are the lap map's alone: the pixel grid blurs them.)"""
     bf = BruteForce(lake, 3.0, margin=0.75 * 0.05 * RES)
     px = bf.band_pixels()
     starts = px[::max(1, len(px) // 150)]
-    found_ref = 0
+    found_ref = both = 0
     for hl in [(0, 225, 90, 225), (0, 90, 225), (0, 135, 270), (45, 180, 315),
-               (0, 90, 180, 270), (90, 225, 315)]:
+               (0, 90, 180, 270), (90, 225, 315), (45, 180, 315, 180), (0, 270, 180, 90),
+               (90, 180, 315)]:
         ours = fixed_points(iso, hl)
-        for ref in bf.stable_cycles(starts, hl, laps=12):
+        refs = bf.stable_cycles(starts, hl, laps=12)
+        for ref in refs:
             found_ref += 1
             d = [_track(ref).hausdorff_distance(_track(c)) for c in ours]
             # the brute force bounces on the band's first pixel: within a few cells
             assert d and min(d) <= 3 * RES, (hl, ref.bounces)
-    assert found_ref >= 1
+        for c in ours:
+            measure_capture(iso, c, arcs=False)
+            if c.lap_factor <= 0.8 and c.capture_radius >= 2 * RES:
+                both += 1
+                d = [_track(ref).hausdorff_distance(_track(c)) for ref in refs]
+                assert d and min(d) <= 3 * RES, (hl, c.bounces, c.lap_factor)
+    assert found_ref >= 3 and both >= 3
 
 
 # -- stable cycles in the project's simulator ------------------------------------------------
