@@ -40,7 +40,7 @@ import numpy as np
 
 from .lapmap import GOING, Isobath, lap
 
-__all__ = ["Cycle", "fixed_points", "measure_capture"]
+__all__ = ["Cycle", "fixed_points", "measure_capture", "capture_arcs_of", "refine"]
 
 
 @dataclass
@@ -80,6 +80,7 @@ class Cycle:
     id: str = ""
     segs: tuple = ()  # the isobath segment of each zone (for the capture arcs)
     crossing_angle: float = 90.0  # degrees: the most grazing leg at a zone
+    model_bounces: Optional[np.ndarray] = None  # where the smoothed model had them
 
     @property
     def sides(self) -> np.ndarray:
@@ -349,9 +350,51 @@ def _converges(iso: Isobath, headings, goings, east, north, target, tol: float,
     return conv
 
 
+def capture_arcs_of(iso: Isobath, cycle: Cycle) -> list:
+    """The capture arcs of ``cycle`` on ``iso`` (the isobath it was found on), leaving its
+    capture radius as it is."""
+    b = np.asarray(cycle.model_bounces if cycle.model_bounces is not None else cycle.bounces)
+    sides = np.hypot(*(np.roll(b, -1, axis=0) - b).T)
+    max_radius = min(0.5 * float(sides.min()), 250.0)
+    tol = 0.5 * iso.grid.cell
+    k = min(max(cycle.lap_factor, 0.02), 0.99)
+    laps = int(np.clip(math.ceil(math.log(tol / max(max_radius, tol * 1.01)) / math.log(k)) + 3,
+                       6, 80))
+    return _capture_arcs(iso, cycle, tol, laps, 4 * max_radius)
+
+
+def refine(iso: Isobath, cycle: Cycle, *, laps: int = 40) -> bool:
+    """Move ``cycle``'s zones to where its legs settle on ``iso`` (the bottom as it is, when
+    the cycle was found on a smoothed model); True when they settle there.
+
+    From the model's first zone, ``laps`` laps are flown with the cycle's legs (instant turns,
+    exact headings); if the last two laps agree within half a cell and the settled bounces
+    are within half the capture radius of the model's, they become the zones (the model's
+    are kept in ``model_bounces``). Otherwise nothing changes.
+    """
+    b = np.asarray(cycle.bounces, dtype=float)
+    n = len(b)
+    res = lap(iso, cycle.headings, b[:1, 0], b[:1, 1], laps=laps, goings=cycle.goings)
+    if not res.ok[0]:
+        return False
+    last = np.column_stack([res.east[0, -n:], res.north[0, -n:]])
+    prev = np.column_stack([res.east[0, -2 * n:-n], res.north[0, -2 * n:-n]])
+    if np.hypot(*(last - prev).T).max() > 0.5 * iso.grid.cell:
+        return False
+    settled = np.vstack([last[-1:], last[:-1]])
+    limit = 0.5 * cycle.capture_radius if math.isfinite(cycle.capture_radius) else 0.0
+    if np.hypot(*(settled - b).T).max() > limit:
+        return False
+    if cycle.model_bounces is None:
+        cycle.model_bounces = b.copy()
+    cycle.bounces = settled
+    return True
+
+
 def _capture_arcs(iso: Isobath, cycle: Cycle, tol: float, laps: int, window: float) -> list:
     """Per zone, the isobath arc around it (within ``window``) whose starts converge."""
-    b = np.asarray(cycle.bounces, dtype=float)
+    b = np.asarray(cycle.model_bounces if cycle.model_bounces is not None else cycle.bounces,
+                   dtype=float)
     n = len(b)
     out = []
     step = 0.5 * iso.grid.cell

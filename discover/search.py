@@ -38,11 +38,11 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from .cycles import Cycle, fixed_points, measure_capture
+from .cycles import Cycle, capture_arcs_of, fixed_points, measure_capture, refine
 from .lapmap import Grid, Isobath
 
 __all__ = ["SearchOptions", "heading_lists", "why_excluded", "search", "filter_cycles",
-           "default_isobaths", "capture_arcs"]
+           "default_isobaths", "capture_arcs", "refine_on"]
 
 
 @dataclass
@@ -228,11 +228,20 @@ def search(bathymetry, options: SearchOptions, map: Callable = map) -> list:
 
 
 def capture_arcs(bathymetry, cycles: Sequence[Cycle], min_depth: float = 0.5) -> None:
-    """Fill in the capture arcs of ``cycles`` (for plots); measured again, in place."""
+    """Fill in the capture arcs of ``cycles`` (for plots), on the bottom they were found on;
+    their capture radii are left as they are."""
     grid = bathymetry if isinstance(bathymetry, Grid) else Grid(bathymetry)
     token = grid_token(grid)
     for c in cycles:
-        measure_capture(_isobath(grid, token, c.isobath, min_depth), c, arcs=True)
+        c.capture_arcs = capture_arcs_of(_isobath(grid, token, c.isobath, min_depth), c)
+
+
+def refine_on(bathymetry, cycles: Sequence[Cycle], min_depth: float = 0.5) -> int:
+    """Move each cycle's zones to where its legs settle on ``bathymetry`` (see
+    :func:`discover.cycles.refine`); returns how many moved."""
+    grid = bathymetry if isinstance(bathymetry, Grid) else Grid(bathymetry)
+    token = grid_token(grid)
+    return sum(bool(refine(_isobath(grid, token, c.isobath, min_depth), c)) for c in cycles)
 
 
 def filter_cycles(cycles: Sequence[Cycle], *, min_side: float = 0.0, min_distance: float = 0.0,

@@ -139,7 +139,7 @@ def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, sw
     """
     from discover.coverage import choose, covered_fraction, navigable_area
     from discover.lapmap import Grid
-    from discover.search import SearchOptions, capture_arcs, search
+    from discover.search import SearchOptions, capture_arcs, refine_on, search
     from discover.transitions import connect
 
     grid = Grid(bathy)
@@ -149,6 +149,8 @@ def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, sw
                             min_side=min_side, min_distance=min_distance,
                             min_capture=min_capture, min_angle=min_angle)
     candidates = search(model, options, map=map)
+    if model is not grid:  # zones where the legs settle on the bottom as it is
+        refine_on(grid, candidates, min_depth)
     region = area if area is not None else navigable_area(grid, min_depth)
     # choose, then fly each chosen cycle in the project's simulator (supervisor, detector,
     # the Folaga's turns): a cycle the vehicle cannot keep (it drifts onto a shoal, its spread
