@@ -134,8 +134,10 @@ def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, sw
     Returns
     -------
     dict
-        ``{"candidates": [Cycle], "cycles": [Cycle] (chosen and joined), "transitions":
-        [dict], "coverage": dict, "area": geometry, "dropped": [Cycle]}``.
+        ``{"candidates": [Cycle], "cycles": [Cycle] (chosen, flown and joined),
+        "transitions": [dict], "coverage": dict, "area": geometry, "dropped": [Cycle] (no
+        transition joins them), "rejected": [(Cycle, why)] (they did not fly), "grid":
+        Grid}``.
     """
     from discover.coverage import choose, covered_fraction, navigable_area
     from discover.lapmap import Grid
