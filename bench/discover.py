@@ -145,9 +145,10 @@ def main(argv=None):
     print(out)
     big = rows[-1]
     all_found = all(r["matched"] == r["ref_raw"] for r in rows)
+    ref_runs = max(r["ref_runs"] for r in rows)
     note = (f"Measured {time.strftime('%Y-%m-%d')} on {os.cpu_count()} cores"
             f"{' (--quick)' if args.quick else ''}. Brute force: {REF_STARTS} starts, "
-            f"m = {LAPS} laps, median (min-max) of {max(r['ref_runs'] for r in rows)} runs, one where the table "
+            f"m = {LAPS} laps, median (min-max) of {ref_runs} runs, one where the table "
             f"shows one number (its lines cost the grid's area each: {big['lines']:,} lines on "
             f"the largest grid); Go-Zone: median of {repeats} runs, one start per cell of "
             "isobath, the isobath's construction included. Every cycle the brute force found "
