@@ -44,7 +44,7 @@ _LOAD = ("atom_string(_Id, IdText), "
          "close(_S))")
 _UNLOAD = "atom_string(_Id, IdText), unload_file(_Id)"
 # A cache entry: the mission's compiled Prolog text, quick-compiled into a .qlf file.
-_QCOMPILE = "atom_string(_F, File), qcompile(_F)"
+_QCOMPILE = "atom_string(_F, File), qcompile(_F, [imports([])])"
 
 
 _qlf_users: dict[str, int] = {}  # source file of a loaded cache entry -> PrologMissions on it

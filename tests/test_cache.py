@@ -130,9 +130,11 @@ def test_concurrent_writers_leave_one_sound_entry(tmp_path, bay):
         assert repr(r.query("visit all").cost) == costs.pop()
 
 
-def test_cli_query_uses_the_cache(tmp_path):
+def test_cli_query_uses_the_cache(tmp_path, monkeypatch):
     """A mission above the size threshold: the second `gozone query` reads the entry."""
-    sys.path.insert(0, str(ROOT / "bench"))
+    # Only for this test: bench/ holds a petri.py that would shadow the package in any
+    # process started later from this one (dask workers inherit sys.path).
+    monkeypatch.syspath_prepend(str(ROOT / "bench"))
     from missions import grid_mission
     path = tmp_path / "grid.yaml"
     path.write_text(grid_mission(2400, name="grid"))
@@ -161,3 +163,15 @@ def test_least_recently_used_entries_are_pruned(tmp_path, bay, monkeypatch):
     qlfs = sorted(p.name.split(".")[0] for p in folder.glob("*.qlf"))
     assert len(missions) == 2 and qlfs == missions
     assert load_cached(bay, str(folder), min_bytes=0)[2] == "cached"  # the newest stays
+
+
+def test_a_cache_entry_leaks_no_predicate_into_user(tmp_path, bay):
+    """Writing an entry quick-compiles the mission; its exports must stay in its module, or
+    every other mission module would see this mission's zones through `user`."""
+    import janus_swi as janus
+    m, kb, how = load_cached(bay, str(tmp_path / "cache"), min_bytes=0)
+    assert how == "stored"
+    leaked = janus.query_once("predicate_property(user:zone(_, _, _), imported_from(M)), "
+                              "term_string(M, S)")
+    kb.close()
+    assert not leaked["truth"], leaked
