@@ -75,8 +75,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(run=cmd_net)
 
     c = sub.add_parser("validate", help="prove a mission net sound, or analyse a PNML P/T net",
-                       description="gozone validate MISSION QUERY [--json]  |  "
-                                   "gozone validate --pnml F [--max-states N] [--json]")
+                       description="gozone validate MISSION QUERY [--max-states N] "
+                                   "[--max-memory SIZE] [--json]  |  gozone validate --pnml F "
+                                   "[--max-states N] [--max-memory SIZE] [--json]")
     c.add_argument("mission", metavar="MISSION", nargs="?")
     c.add_argument("query", metavar="QUERY", nargs="?")
     c.add_argument("--pnml", metavar="F", help="analyse this PNML file instead")

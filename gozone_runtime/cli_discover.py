@@ -111,7 +111,7 @@ def register(sub) -> None:
                         "interpolation")
     try:
         from .executor import add_executor_options
-        add_executor_options(c)
+        add_executor_options(c, workers_default="none: the search runs in this process")
     except ImportError:  # pragma: no cover - the executor is part of the project
         group = c.add_mutually_exclusive_group()
         group.add_argument("--scheduler", metavar="ADDRESS")

@@ -369,14 +369,16 @@ def _reachable(address: str, timeout: float) -> str:
     return address
 
 
-def add_executor_options(parser: argparse.ArgumentParser) -> None:
-    """Add ``--scheduler ADDRESS | --workers K`` (mutually exclusive) to ``parser``."""
+def add_executor_options(parser: argparse.ArgumentParser,
+                         workers_default: str = "the machine's cores") -> None:
+    """Add ``--scheduler ADDRESS | --workers K`` (mutually exclusive) to ``parser``;
+    ``workers_default`` says in the help what happens without either."""
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--scheduler", metavar="ADDRESS",
                        help="run on this dask cluster (tcp://HOST:PORT, started with "
                             "`dask scheduler` and `dask worker`)")
     group.add_argument("--workers", metavar="K", type=_workers,
-                       help="local worker processes (default: the machine's cores)")
+                       help=f"local worker processes (default: {workers_default})")
 
 
 def _workers(text: str) -> int:
