@@ -176,6 +176,16 @@ def _non_negative(text: str) -> float:
     return v
 
 
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text}")
+    return v
+
+
 def _sim_options(c) -> None:
     c.add_argument("--bathymetry", metavar="F",
                    help="point file, NetCDF or GeoTIFF grid (default: the mission's)")

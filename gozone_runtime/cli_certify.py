@@ -15,17 +15,11 @@ import math
 import os
 import re
 
+from .cli import _non_negative
+
 __all__ = ["register", "cmd_certify", "write_stability"]
 
 
-def _non_negative(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text}")
-    return v
 
 
 def _heading_error(text: str) -> float:

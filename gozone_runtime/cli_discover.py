@@ -10,32 +10,15 @@ import argparse
 import math
 import os
 
+from .cli import _non_negative, _positive
+from .cli import _positive_int as _count
+
 __all__ = ["register", "cmd_discover", "discover"]
 
 _HEADER = "# Written by gozone discover"
 # metres between --min-depth and the shallowest isobath: the vehicle detects a crossing a
 # little beyond it and turns beyond that (the detector's hysteresis band is 0.1 m)
 _SAFETY_MARGIN = 0.2
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text}")
-    return v
-
-
-def _non_negative(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text}")
-    return v
 
 
 def _headings(text: str) -> tuple:
@@ -51,14 +34,6 @@ def _headings(text: str) -> tuple:
     return values
 
 
-def _count(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {n}")
-    return n
 
 
 def register(sub) -> None:

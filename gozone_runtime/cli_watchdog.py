@@ -16,6 +16,8 @@ import time
 import xmlrpc.client
 from typing import Optional
 
+from .cli import _positive
+
 __all__ = ["register", "cmd_watchdog", "start_watchdog", "WatchdogProcess"]
 
 
@@ -35,16 +37,6 @@ def register(sub) -> None:
     c.set_defaults(run=cmd_watchdog)
 
 
-def _positive(text: str) -> float:
-    import argparse
-    import math
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text}")
-    return v
 
 
 def cmd_watchdog(args, out) -> int:

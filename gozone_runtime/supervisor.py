@@ -65,7 +65,7 @@ from typing import Callable, Optional
 from petri.guards import (FAULTS, AfterElapsed, AfterMeasured, Finish, IsobathCrossing,
                           MissionTime, NearSide, SafeAbort, SensorLost, Shallow, Steer, Timeout)
 from petri.mission_net import AUX_ROLES, MissionNet
-from vehicles.protocol import Command, Observation
+from vehicles.protocol import Command, Observation, depth_or_none
 
 from .detector import IsobathDetector, SensorWatch, ShallowWatch
 from .journal import Journal, JournalError, read_journal
@@ -654,15 +654,7 @@ class Supervisor:
         return sup
 
 
-def _usable(value) -> Optional[float]:
-    """A depth reading, or None for a missing one (None, NaN, inf, negative)."""
-    if value is None:
-        return None
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) and v >= 0.0 else None
+_usable = depth_or_none  # a depth reading, or None for a missing one (None, NaN, inf, < 0)
 
 
 def _usable_heading(value) -> Optional[float]:
