@@ -168,18 +168,27 @@ def test_a_clock_survives_a_firing_that_leaves_it_enabled():
     assert goal_dates(net, lambda m: m[5] > 0) == (10, 10)
 
 
-@pytest.mark.parametrize("seed", range(120))
-def test_state_classes_agree_with_integer_time_brute_force(seed):
+@pytest.mark.parametrize("chunk", range(12))
+def test_state_classes_agree_with_integer_time_brute_force(chunk):
+    """Seeds 10 * chunk to 10 * chunk + 9; the nets the brute force can settle (bounded,
+    with a place unmarked at the start to be the goal) are compared, most of them."""
+    compared = [seed for seed in range(10 * chunk, 10 * chunk + 10) if _compare(seed)]
+    assert len(compared) >= 4, compared
+
+
+def _compare(seed) -> bool:
+    """Compare state classes and the brute force on the net of ``seed``; False when the
+    brute force cannot settle that net (nothing compared)."""
     rng = random.Random(seed)
     n, initial, trs = random_net(rng)
     goal = max(p for p in range(n) if not initial[p]) if 0 in initial else None
     if goal is None:
-        pytest.skip("every place marked at the start")
+        return False  # every place marked at the start: no goal place
     brute = Brute(n, initial, trs)
     try:
         seen, edges = brute.explore()
     except OverflowError:
-        pytest.skip("unbounded or too large for the brute force")
+        return False  # unbounded or too large for the brute force
     net = TimeNet([f"p{i}" for i in range(n)], initial, trs)
     g = explore_classes(net, max_states=5000)
     assert g.complete
@@ -193,10 +202,7 @@ def test_state_classes_agree_with_integer_time_brute_force(seed):
     assert dead_classes == dead_brute
     # dates of first reaching the goal place
     gbrute = Brute(n, initial, trs, goal=goal)
-    try:
-        gseen, gedges = gbrute.explore()
-    except OverflowError:
-        pytest.skip("too large")
+    gseen, gedges = gbrute.explore()  # no larger than the run above
     want = brute_dates(gbrute, gseen, gedges)
     got = goal_dates(net, lambda m: m[goal] > 0, max_states=20000)
     if want is None:
@@ -205,6 +211,7 @@ def test_state_classes_agree_with_integer_time_brute_force(seed):
         assert got is not None
         assert (Fraction(got[0]), got[1]) == (Fraction(want[0]), want[1]) or \
             (got[0] == want[0] and got[1] == want[1])
+    return True
 
 
 def test_random_nets_are_not_all_trivial():
