@@ -236,7 +236,10 @@ class Supervisor:
                         if isinstance(t.guard, Shallow)), 3)
         self._order = {tid: k for k, tid in enumerate(net.transitions)}
         self._trs = list(net.transitions.values())
+        # What drives each transition, looked up once: step() asks at every observation.
+        self._kind = {t.id: _guard_kind(t.guard) for t in self._trs}
         self.marking: dict[str, int] = {p.id: p.tokens for p in net.places.values()}
+        self._finished = bool(self.marking.get(net.goal) or self.marking.get(net.abort))
         self._enabled: dict[str, float] = {}
         self.fired: list[dict] = []
         self.events: list[dict] = []
@@ -282,7 +285,7 @@ class Supervisor:
 
     @property
     def finished(self) -> bool:
-        return bool(self.marking.get(self.net.goal) or self.marking.get(self.net.abort))
+        return self._finished
 
     @property
     def done(self) -> bool:
@@ -383,6 +386,8 @@ class Supervisor:
             self.marking[p] -= w
         for p, w in t.outputs.items():
             self.marking[p] = self.marking.get(p, 0) + w
+        self._finished = bool(self.marking.get(self.net.goal) or
+                              self.marking.get(self.net.abort))
         measure = getattr(t.action, "measure", None)
         if measure and measure not in self.measured:
             self.measured[measure] = self.time - self._step_start.get(t.step, 0.0)
@@ -500,17 +505,19 @@ class Supervisor:
         holds: dict[str, bool] = {}
         if not valid:
             return holds
-        arming = {self.net.transitions[t].step for t in self._enabled
-                  if isinstance(self.net.transitions[t].guard, NearSide)}
+        transitions, kind = self.net.transitions, self._kind
+        arming = {transitions[t].step for t in self._enabled if kind[t] == _ARM}
         fed: dict[int, bool] = {}
         for tid in self._enabled:
-            t = self.net.transitions[tid]
-            g = t.guard
-            if isinstance(g, NearSide):
+            k = kind[tid]
+            if k != _ARM and k != _CROSS:
+                continue
+            t = transitions[tid]
+            if k == _ARM:
                 if t.step not in fed:
                     fed[t.step] = self._detectors[t.step].feed_arming(depth)
                 holds[tid] = fed[t.step]
-            elif isinstance(g, IsobathCrossing) and t.step not in arming:
+            elif t.step not in arming:
                 if t.step not in fed:
                     fed[t.step] = self._detectors[t.step].feed(depth)
                 holds[tid] = fed[t.step]
@@ -522,18 +529,19 @@ class Supervisor:
             if self.finished:
                 return
             best = None
+            transitions, kind = self.net.transitions, self._kind
             for tid, since in self._enabled.items():
-                t = self.net.transitions[tid]
-                g = t.guard
+                t = transitions[tid]
                 if not valid and t.role in ("arrive", "arm"):
                     continue  # an observation with no valid time moves the mission on never
-                if isinstance(g, (NearSide, IsobathCrossing)):
+                k = kind[tid]
+                if k == _ARM or k == _CROSS:
                     ok = valid and holds.get(tid, False)
                     date = self.time
-                elif isinstance(g, SensorLost):
-                    ok = lost.get(g.sensor, False)
+                elif k == _LOST:
+                    ok = lost.get(t.guard.sensor, False)
                     date = self.time
-                elif isinstance(g, Shallow):
+                elif k == _SHALLOW:
                     ok = shallow and valid
                     date = self.time
                 else:
@@ -655,6 +663,22 @@ class Supervisor:
 
 
 _usable = depth_or_none  # a depth reading, or None for a missing one (None, NaN, inf, < 0)
+
+
+_TIMED, _ARM, _CROSS, _LOST, _SHALLOW = range(5)
+
+
+def _guard_kind(g) -> int:
+    """What drives a transition: time (its due date), or which sensor guard."""
+    if isinstance(g, NearSide):
+        return _ARM
+    if isinstance(g, IsobathCrossing):
+        return _CROSS
+    if isinstance(g, SensorLost):
+        return _LOST
+    if isinstance(g, Shallow):
+        return _SHALLOW
+    return _TIMED
 
 
 def _usable_heading(value) -> Optional[float]:
