@@ -382,13 +382,8 @@ def add_executor_options(parser: argparse.ArgumentParser,
 
 
 def _workers(text: str) -> int:
-    try:
-        k = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if k < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {k}")
-    return k
+    from .cli import _positive_int  # the CLI's whole-number type (imported late: no cycle)
+    return _positive_int(text)
 
 
 def open_executor_from_args(args, **kwargs):

@@ -383,21 +383,26 @@ def _grid(t_cmd, c_cmd, t_meas, start, end, h_max):
     return h.tolist(), c.tolist(), where, grid
 
 
+def _rk4(a, pf, v, hk):
+    """One RK4 step of ``M' = V, V' = a - pf V|V|``: (how far M moves, the new V)."""
+    k1 = a - pf * v * abs(v)
+    v2 = v + 0.5 * hk * k1
+    k2 = a - pf * v2 * abs(v2)
+    v3 = v + 0.5 * hk * k2
+    k3 = a - pf * v3 * abs(v3)
+    v4 = v + hk * k3
+    k4 = a - pf * v4 * abs(v4)
+    return (hk * (v + 2.0 * v2 + 2.0 * v3 + v4) / 6.0,
+            v + hk * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0)
+
+
 def _integrate(pp, pf, m0, v0, h, c, where):
     """RK4 of ``M' = V, V' = pp c - pf V|V|`` on the grid; M at the grid indices ``where``."""
     m, v = m0, v0
     out = [m]
     for hk, ck in zip(h, c):
-        a = pp * ck
-        k1 = a - pf * v * abs(v)
-        v2 = v + 0.5 * hk * k1
-        k2 = a - pf * v2 * abs(v2)
-        v3 = v + 0.5 * hk * k2
-        k3 = a - pf * v3 * abs(v3)
-        v4 = v + hk * k3
-        k4 = a - pf * v4 * abs(v4)
-        m += hk * (v + 2.0 * v2 + 2.0 * v3 + v4) / 6.0
-        v += hk * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+        d, v = _rk4(pp * ck, pf, v, hk)
+        m += d
         out.append(m)
     return np.asarray(out)[where]
 
@@ -408,18 +413,9 @@ def _integrate_plane(pp, pf, e0, n0, v0, h, c, dirs, where):
     e, n, v = e0, n0, v0
     oe, on = [e], [n]
     for hk, ck, sk, ck2 in zip(h, c, dirs[0], dirs[1]):
-        a = pp * ck
-        k1 = a - pf * v * abs(v)
-        v2 = v + 0.5 * hk * k1
-        k2 = a - pf * v2 * abs(v2)
-        v3 = v + 0.5 * hk * k2
-        k3 = a - pf * v3 * abs(v3)
-        v4 = v + hk * k3
-        k4 = a - pf * v4 * abs(v4)
-        d = hk * (v + 2.0 * v2 + 2.0 * v3 + v4) / 6.0
+        d, v = _rk4(pp * ck, pf, v, hk)
         e += d * sk
         n += d * ck2
-        v += hk * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
         oe.append(e)
         on.append(n)
     return np.asarray(oe)[where], np.asarray(on)[where]
