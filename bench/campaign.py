@@ -35,12 +35,12 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, ROOT)
 
-from gozone_runtime.campaign import CampaignSpec, Setup, fly, run_campaign  # noqa: E402
-from gozone_runtime.executor import open_executor  # noqa: E402
+from campaign.flights import CampaignSpec, Setup, fly, run_campaign  # noqa: E402
+from campaign.executor import open_executor  # noqa: E402
 from gozone_runtime.simulate import SimOptions, simulate  # noqa: E402
 from petri.mission_net import build_mission_net  # noqa: E402
 from reasoning import Reasoner, load_mission  # noqa: E402
-from vehicles.bathymetry import Bathymetry  # noqa: E402
+from bathymetry import Bathymetry  # noqa: E402
 
 MISSION = os.path.join(ROOT, "examples", "ty_colo.yaml")
 QUERY = "loop small_l 2 times then loop big_l 2 times"

@@ -162,7 +162,7 @@ def run_size(n: int, repeat: int, tmp: str) -> dict:
     # Cold: new processes, each side with its own cache written once beforehand.
     env = dict(os.environ, GOZONE_CACHE=os.path.join(tmp, "cache"))
     env.pop("GOZONE_DEBUG", None)
-    gozone = [PYTHON, "-m", "gozone_runtime", "query", path, query, "--json"]
+    gozone = [PYTHON, "-m", "cli", "query", path, query, "--json"]
     t0 = time.perf_counter()
     subprocess.run(gozone, env=env, check=True, capture_output=True, cwd=ROOT)
     first_ours = time.perf_counter() - t0

@@ -33,7 +33,7 @@ from petri.mission_net import build_mission_net  # noqa: E402
 from petri.validate import validate_mission  # noqa: E402
 from reasoning import Reasoner, load_mission  # noqa: E402
 from reasoning.mission import Crosses, Elapsed, ElapsedAs  # noqa: E402
-from vehicles.bathymetry import Bathymetry  # noqa: E402
+from bathymetry import Bathymetry  # noqa: E402
 from vehicles.sim import FOLAGA, KinematicSim  # noqa: E402
 
 ROOT = os.path.dirname(HERE)

@@ -14,10 +14,13 @@ module                 what
 ``mission_writer``     the format-1 mission with ``bathymetry:`` and ``stability:``
 ``plot``               the discovery plot
 ``synthetic``          synthetic lakes for tests, benchmarks and the bundled survey
-``certify``,           interval certificates of the lap map's contraction (``gozone certify``)
-``intervals``
+``certify``            interval certificates of the lap map's contraction (``gozone certify``),
+                       on ``lap_model`` (the cycle and its lap map in floats),
+                       ``lap_intervals`` (the lap map in codac's intervals) and ``intervals``
+                       (the bottom as an interval function)
 =====================  ========================================================================
 
-``gozone discover`` (:mod:`gozone_runtime.cli_discover`) runs them in that order and flies
+It reads the seabed through :mod:`bathymetry` and flies nothing itself: ``gozone discover``
+(:mod:`cli.survey`) runs them in that order and flies
 every chosen cycle in the project's simulator before writing the mission.
 """

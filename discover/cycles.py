@@ -19,7 +19,7 @@ A bay whose 5 m isobath is a triangle with rounded corners: the heading list 90,
 closes on it and contracts.
 
 >>> import numpy as np
->>> from vehicles.bathymetry import Bathymetry
+>>> from bathymetry import Bathymetry
 >>> from discover.lapmap import Isobath
 >>> from discover.synthetic import polygon_bottom
 >>> tri = polygon_bottom([(0, 0), (400, 0), (150, 350)], bounds=(-60, -60, 460, 410),

@@ -104,7 +104,7 @@ class BottomGrid:
 
     @classmethod
     def of(cls, bathymetry) -> "BottomGrid":
-        """The grid of a :class:`vehicles.bathymetry.Bathymetry` (its ``x``, ``y``, ``depths``)."""
+        """The grid of a :class:`bathymetry.Bathymetry` (its ``x``, ``y``, ``depths``)."""
         return cls(bathymetry.x, bathymetry.y, bathymetry.depths)
 
     @property

@@ -24,7 +24,7 @@ A bowl whose 5 m isobath is a circle of radius 100 m: flying East from the weste
 bounces on the eastern one.
 
 >>> import numpy as np
->>> from vehicles.bathymetry import Bathymetry
+>>> from bathymetry import Bathymetry
 >>> bowl = Bathymetry.from_function(lambda e, n: 10.0 - 5.0 * np.hypot(e, n) / 100.0,
 ...                                 (-150, -150, 150, 150), 2.0)
 >>> iso = Isobath(bowl, 5.0)
@@ -65,7 +65,7 @@ class Grid:
     bathymetry : object
         Anything with regular axes ``x`` (east), ``y`` (north) and ``depths`` of shape
         ``(len(y), len(x))`` (metres, positive down; NaN unknown; <= 0 land), such as
-        :class:`vehicles.bathymetry.Bathymetry`.
+        :class:`bathymetry.Bathymetry`.
     """
 
     def __init__(self, bathymetry):

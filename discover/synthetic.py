@@ -50,7 +50,7 @@ def polygon_depths(east, north, shore: Sequence, *, islands: Sequence = (), slop
 def polygon_bottom(shore: Sequence, *, bounds: Sequence[float], resolution: float,
                    islands: Sequence = (), slope: float = 0.05, max_depth: float = 10.0,
                    smooth: float = 0.0, source: Optional[str] = None):
-    """A :class:`vehicles.bathymetry.Bathymetry` of the lake ``shore`` (see the module).
+    """A :class:`bathymetry.Bathymetry` of the lake ``shore`` (see the module).
 
     Parameters
     ----------
@@ -66,7 +66,7 @@ def polygon_bottom(shore: Sequence, *, bounds: Sequence[float], resolution: floa
     smooth : float
         Corner rounding, metres.
     """
-    from vehicles.bathymetry import Bathymetry
+    from bathymetry import Bathymetry
 
     return Bathymetry.from_function(
         lambda e, n: polygon_depths(e, n, shore, islands=islands, slope=slope,

@@ -317,7 +317,7 @@ def leg_crossings(bathy, mission_path):
 
 def check(out_dir=HERE, verbose=True):
     sys.path.insert(0, os.path.dirname(HERE))
-    from vehicles.bathymetry import Bathymetry
+    from bathymetry import Bathymetry
 
     worst = 0.0
     for name, fn, box in (("ty_colo", ty_colo_depth, TY_BOX), ("bay", bay_depth, BAY_BOX)):

@@ -15,7 +15,7 @@ from typing import Optional
 
 from petri.mission_net import MissionNet
 from reasoning.mission import Mission
-from vehicles.bathymetry import Bathymetry
+from bathymetry import Bathymetry
 
 __all__ = ["plot_simulation"]
 

@@ -31,7 +31,7 @@ from typing import Optional
 import numpy as np
 
 from petri.mission_net import MissionNet
-from vehicles.bathymetry import Bathymetry
+from bathymetry import Bathymetry
 from vehicles.faults import Fault, parse_fault
 from vehicles.folaga_model import FolagaSim
 from vehicles.sim import FOLAGA, KinematicSim

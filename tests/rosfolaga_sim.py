@@ -139,7 +139,7 @@ def main(argv=None) -> int:
     from sensor_msgs.msg import NavSatFix, NavSatStatus
     from std_msgs.msg import Bool, Float64
 
-    from vehicles.bathymetry import Bathymetry
+    from bathymetry import Bathymetry
 
     origin = tuple(float(v) for v in args.origin.split(","))
     sim = SimFolaga(Bathymetry.load(args.bathymetry), args.east, args.north, args.heading,

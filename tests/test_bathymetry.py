@@ -12,8 +12,8 @@ import yaml
 from scipy.interpolate import RegularGridInterpolator
 from scipy.spatial import Delaunay
 
-from vehicles import bathymetry as bathymetry_module
-from vehicles.bathymetry import Bathymetry, BathymetryError, read_points
+from bathymetry import grid as bathymetry_module
+from bathymetry import Bathymetry, BathymetryError, read_points
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXAMPLES = os.path.join(ROOT, "examples")

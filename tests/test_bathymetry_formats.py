@@ -19,8 +19,8 @@ import xarray as xr
 from pyproj import CRS, Geod, Transformer
 from affine import Affine
 
-from vehicles import bathymetry_kriging
-from vehicles.bathymetry import (DEEP, LAND, SHALLOW, UNKNOWN, Bathymetry, BathymetryError,
+from bathymetry import kriging as bathymetry_kriging
+from bathymetry import (DEEP, LAND, SHALLOW, UNKNOWN, Bathymetry, BathymetryError,
                                  file_kind)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -562,7 +562,7 @@ def test_cli_flies_a_grid_and_reports_bad_ones(tmp_path):
     grid = str(tmp_path / "ty_colo.nc")
     xr.Dataset({"depth": (("y", "x"), np.asarray(survey.depths))},
                coords={"x": survey.x, "y": survey.y}).to_netcdf(grid)
-    gozone = [sys.executable, "-m", "gozone_runtime.cli"]
+    gozone = [sys.executable, "-m", "cli"]
     mission = os.path.join(ROOT, "examples", "ty_colo.yaml")
     run = lambda *a: subprocess.run(gozone + list(a), capture_output=True, text=True,  # noqa
                                     cwd=ROOT, timeout=120)
@@ -598,7 +598,7 @@ def test_netcdf4_after_codac_is_an_error_not_a_crash(files):
     if importlib.util.find_spec("codac") is None:  # not importorskip: importing codac here
         pytest.skip("codac is not installed")       # would switch this process's rounding
     code = ("import codac, sys\n"
-            "from vehicles.bathymetry import Bathymetry, BathymetryError\n"
+            "from bathymetry import Bathymetry, BathymetryError\n"
             f"print(Bathymetry.load({files['geo3.nc']!r}).known.any())\n"   # NetCDF 3: fine
             "try:\n"
             f"    Bathymetry.load({files['geo4.nc']!r})\n"

@@ -142,7 +142,7 @@ def test_cli_query_uses_the_cache(tmp_path, monkeypatch):
     env = dict(os.environ, GOZONE_CACHE=str(tmp_path / "gz"))
     runs = []
     for _ in range(2):
-        p = subprocess.run([sys.executable, "-m", "gozone_runtime", "query", str(path),
+        p = subprocess.run([sys.executable, "-m", "cli", "query", str(path),
                             "from z0_0_1 reach z5_5_3", "--json"], capture_output=True,
                            text=True, env=env, timeout=300)
         assert p.returncode == 0 and p.stderr == "", p.stderr

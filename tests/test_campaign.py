@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gozone_runtime.campaign import (CampaignSpec, SequentialExecutor, Setup, fly,
+from campaign.flights import (CampaignSpec, SequentialExecutor, Setup, fly,
                                      parse_fault_range, parse_range, run_campaign, summarize,
                                      wilson_interval, write_rows)
-from gozone_runtime.cli import main
+from cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = str(ROOT / "examples" / "ty_colo.yaml")
@@ -117,7 +117,7 @@ def test_summary_counts_and_quantiles(tmp_path):
 def _setup(query=QUERY):
     from petri.mission_net import build_mission_net
     from reasoning import Reasoner, load_mission
-    from vehicles.bathymetry import Bathymetry
+    from bathymetry import Bathymetry
 
     m = load_mission(MISSION)
     with Reasoner(m) as r:
@@ -177,7 +177,7 @@ def test_a_run_that_raises_is_a_row_not_the_end_of_the_campaign():
 
 
 def test_the_plot_draws_the_failed_runs(tmp_path):
-    from gozone_runtime.campaign_plot import plot_campaign
+    from campaign.plot import plot_campaign
     from reasoning import load_mission
 
     setup = _setup("reach c1")
@@ -288,7 +288,7 @@ def test_campaign_through_a_scheduler_is_the_local_campaign_run_for_run(cluster,
 
 
 def test_a_worker_that_cannot_import_the_project_is_a_clear_error(tmp_path):
-    from gozone_runtime.executor import ExecutorError, open_executor
+    from campaign.executor import ExecutorError, open_executor
 
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
@@ -330,7 +330,7 @@ def test_a_worker_that_cannot_import_the_project_is_a_clear_error(tmp_path):
 
 
 def test_a_worker_lost_mid_campaign_costs_a_retry_not_the_campaign(cluster):
-    from gozone_runtime.executor import open_executor
+    from campaign.executor import open_executor
 
     address, workers = cluster
     setup = _setup()

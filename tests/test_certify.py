@@ -2,7 +2,7 @@
 
 Analytic bottoms: a parabolic bowl where a triangle of 3 headings contracts, a circular bowl
 where opposite headings (and 3 headings) are neutral. The certified lap factors are checked
-against finite differences of an independent float lap map (vehicles.bathymetry's
+against finite differences of an independent float lap map (bathymetry.grid's
 ``first_crossing``), on the nominal bottom and on bottoms shifted within the stated errors;
 the float lap map of the certificate against a slow ray march.
 """
@@ -19,9 +19,9 @@ import pytest
 from discover.certify import (NO_BOUNCE, NOT_CONTRACTION, certify_cycle, cycle_model,
                               float_crossing, float_lap)
 from discover.intervals import BottomGrid
-from gozone_runtime.cli import main
+from cli.main import main
 from reasoning import load_mission, parse_mission
-from vehicles.bathymetry import Bathymetry
+from bathymetry import Bathymetry
 
 BOUNDS = (-80, -40, 40, 80)
 
@@ -89,7 +89,7 @@ def certified(triangle, parabola_bottom):
     return certify_cycle(triangle, "tri", parabola_bottom, heading_error=0.5, depth_error=0.01)
 
 
-# --- an independent float lap map, from vehicles.bathymetry -------------------------------
+# --- an independent float lap map, from bathymetry.grid -------------------------------
 
 def _unit(h):
     return np.array([math.sin(math.radians(h)), math.cos(math.radians(h))])

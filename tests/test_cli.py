@@ -19,7 +19,7 @@ def gozone(*args, cwd=None):
     """Run the CLI in a child process; returns (exit code, stdout, stderr)."""
     env = dict(os.environ)
     env.pop("GOZONE_DEBUG", None)
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", *map(str, args)],
+    p = subprocess.run([sys.executable, "-m", "cli", *map(str, args)],
                        capture_output=True, text=True, cwd=cwd, env=env, timeout=120)
     return p.returncode, p.stdout, p.stderr
 

@@ -21,7 +21,7 @@ from discover.cycles import fixed_points, measure_capture
 from discover.lapmap import Grid, Isobath, lap
 from discover.search import SearchOptions, heading_lists, search, why_excluded
 from discover.synthetic import polygon_bottom
-from vehicles.bathymetry import Bathymetry
+from bathymetry import Bathymetry
 
 SHORE = [(0, 0), (360, -20), (440, 160), (280, 300), (100, 260), (-40, 140)]
 RES = 4.0
@@ -289,7 +289,7 @@ def _gozone(*argv):
     import contextlib
     import io
 
-    from gozone_runtime.cli import main
+    from cli.main import main
 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
@@ -357,7 +357,7 @@ def test_discover_bad_input_is_one_line_exit_2(survey_file, tmp_path):
 
 
 def test_search_on_a_dask_cluster_finds_the_same_cycles(lake):
-    from gozone_runtime.executor import open_executor
+    from campaign.executor import open_executor
 
     options = SearchOptions(isobaths=[2.0, 3.0], heading_lists=[(0, 225, 90, 225), (0, 90, 225),
                                                                  (45, 180, 315, 180)])

@@ -30,7 +30,7 @@ import pytest
 from gozone_runtime.simulate import SimOptions, simulate
 from petri.mission_net import build_mission_net
 from reasoning import Reasoner, load_mission
-from vehicles.bathymetry import Bathymetry
+from bathymetry import Bathymetry
 from vehicles.faults import Fault, FaultError, parse_fault
 
 ROOT = Path(__file__).resolve().parent.parent

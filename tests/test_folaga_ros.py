@@ -295,7 +295,7 @@ def read_bag(path) -> list:
 def gozone_run(session: RosSession, mission, query, journal, *extra, timeout=150.0):
     """``gozone run MISSION QUERY --vehicle folaga --journal F --json`` in a child process
     group; returns (exit code, the JSON document or None, stderr)."""
-    cmd = [sys.executable, "-m", "gozone_runtime", "run", str(mission), query, "--vehicle",
+    cmd = [sys.executable, "-m", "cli", "run", str(mission), query, "--vehicle",
            "folaga", "--journal", str(journal), "--json", *extra]
     proc = subprocess.Popen(cmd, env=session.env, cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True,
@@ -419,7 +419,7 @@ def test_mission_completes_over_ros(ros, tmp_path):
     assert {"step", "marking", "last_firing", "command"} <= set(states[0])
 
     # The recorded bag replays (no ROS needed) to the live run's firings.
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "replay", str(TY_COLO), QUERY,
+    p = subprocess.run([sys.executable, "-m", "cli", "replay", str(TY_COLO), QUERY,
                         str(bag.path), "--json"], capture_output=True, text=True, timeout=120)
     replayed = json.loads(p.stdout)
     assert replayed["observations"] == doc["observations"], (replayed["observations"],
@@ -513,7 +513,7 @@ def test_sigterm_stops_the_thrust_and_resume_completes(ros, tmp_path):
     # resumed step's timeout counts that time
     start_folaga_sim(ros, speedup=10.0)
     journal = tmp_path / "resume.journal"
-    cmd = [sys.executable, "-m", "gozone_runtime", "run", str(TY_COLO), query, "--vehicle",
+    cmd = [sys.executable, "-m", "cli", "run", str(TY_COLO), query, "--vehicle",
            "folaga", "--journal", str(journal)]
     with BagRecorder(ros, tmp_path / "interrupted.bag", ("/aww_forward",)) as bag:
         proc = ros.spawn(cmd, "interrupted")
@@ -551,7 +551,7 @@ def test_sigterm_stops_the_thrust_and_resume_completes(ros, tmp_path):
 def test_no_master_is_one_error_line(ros_master, tmp_path):
     """No ROS master at ROS_MASTER_URI: exit 2 and one line saying so."""
     env = dict(ros_master.env, ROS_MASTER_URI=f"http://127.0.0.1:{free_port()}")
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "run", str(TY_COLO), QUERY,
+    p = subprocess.run([sys.executable, "-m", "cli", "run", str(TY_COLO), QUERY,
                         "--vehicle", "folaga", "--journal", str(tmp_path / "j")], env=env,
                        cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert p.returncode == 2
@@ -630,7 +630,7 @@ def test_sigkill_of_the_run_the_watchdog_stops_the_thrust(ros, tmp_path):
     trace = tmp_path / "trace.jsonl"
     start_folaga_sim(ros, "--trace", trace)
     journal = tmp_path / "killed.journal"
-    cmd = [sys.executable, "-m", "gozone_runtime", "run", str(TY_COLO), "reach b1",
+    cmd = [sys.executable, "-m", "cli", "run", str(TY_COLO), "reach b1",
            "--vehicle", "folaga", "--journal", str(journal)]
     with BagRecorder(ros, tmp_path / "killed.bag",
                      ("/aww_forward", "/aww_turn", "/gozone/state")) as bag:

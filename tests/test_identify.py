@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gozone_runtime.cli import main
+from cli.main import main
 from vehicles.folaga_model import (FOLAGA_PARAMS, FolagaParams, ParamsError, load_params,
                                    read_parameter_file, save_params)
 from vehicles.identify import IdentificationError, identify, read_csv_log, read_log

@@ -47,7 +47,7 @@ def triangle(**values) -> str:
 @pytest.fixture
 def gozone(capsys, monkeypatch):
     """Run the CLI in this process (janus is already up); returns (code, stdout, stderr)."""
-    from gozone_runtime.cli import main
+    from cli.main import main
     monkeypatch.delenv("GOZONE_DEBUG", raising=False)
 
     def run(*args):
@@ -125,7 +125,7 @@ def test_laps_of_largest_costs_never_answer_no_route(tmp_path):
     path = tmp_path / "tri.yaml"
     path.write_text(triangle(COST="1e9"))
     for laps in (4, 1000):
-        p = subprocess.run([sys.executable, "-W", "default", "-m", "gozone_runtime", "query",
+        p = subprocess.run([sys.executable, "-W", "default", "-m", "cli", "query",
                             str(path), f"loop t {laps} times", "--json"],
                            capture_output=True, text=True, timeout=120)
         code, out, err = p.returncode, p.stdout, p.stderr

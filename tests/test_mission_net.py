@@ -211,7 +211,7 @@ def test_pnml_round_trip_keeps_every_annotation(ty_colo):
 def test_pnml_read_by_a_plain_reader_matches_the_json(ty_colo, tmp_path):
     """The standard structure, read with ElementTree alone, is what `gozone net --json` says."""
     pnml = tmp_path / "n.pnml"
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "net", str(TY_COLO),
+    p = subprocess.run([sys.executable, "-m", "cli", "net", str(TY_COLO),
                         "loop small_l 1 time then reach b2", "--pnml", str(pnml), "--json"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
@@ -292,7 +292,7 @@ def test_dot_and_svg(ty_colo, tmp_path):
 
 def test_validate_cli_exit_codes(ty_colo, tmp_path):
     def run(*args):
-        p = subprocess.run([sys.executable, "-m", "gozone_runtime", "validate", *map(str, args)],
+        p = subprocess.run([sys.executable, "-m", "cli", "validate", *map(str, args)],
                            capture_output=True, text=True, timeout=120)
         return p.returncode, p.stdout, p.stderr
 

@@ -10,7 +10,7 @@ import json
 
 import pytest
 
-from gozone_runtime.cli import main
+from cli.main import main
 from petri.explore import explore, parse_memory, state_bytes
 from petri.generators import philosophers
 from petri.pnml import PnmlError, parse_pnml

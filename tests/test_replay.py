@@ -14,7 +14,7 @@ from gozone_runtime.replay import replay
 from gozone_runtime.simulate import SimOptions, make_vehicle
 from petri.mission_net import build_mission_net
 from reasoning import Reasoner, load_mission
-from vehicles.bathymetry import Bathymetry
+from bathymetry import Bathymetry
 
 ROOT = Path(__file__).resolve().parent.parent
 TY_COLO = ROOT / "examples" / "ty_colo.yaml"
@@ -95,13 +95,13 @@ def test_replay_reports_where_the_recording_differs(tmp_path):
 def test_replay_cli(tmp_path):
     bag = tmp_path / "run.bag"
     record_simulated_run(bag, with_state=False)
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "replay", str(TY_COLO), QUERY,
+    p = subprocess.run([sys.executable, "-m", "cli", "replay", str(TY_COLO), QUERY,
                         str(bag), "--json"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     doc = json.loads(p.stdout)
     assert doc["status"] == "done" and doc["recorded"] is None and doc["observations"] > 100
     (tmp_path / "junk.bag").write_bytes(b"not a bag at all")
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "replay", str(TY_COLO), QUERY,
+    p = subprocess.run([sys.executable, "-m", "cli", "replay", str(TY_COLO), QUERY,
                         str(tmp_path / "junk.bag")], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2
     assert p.stderr.startswith("gozone: error: ") and "junk.bag" in p.stderr
@@ -123,7 +123,7 @@ def test_a_bag_without_echosounder_readings_exits_2_naming_its_topics(tmp_path):
             raw = store.serialize_ros1(Float64(data=90.0 + k), Float64.__msgtype__)
             w.write(compass, 1_000_000_000 * (k + 1), raw)
             w.write(sonar, 1_000_000_000 * (k + 1) + 10, raw)
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "replay", str(TY_COLO), QUERY,
+    p = subprocess.run([sys.executable, "-m", "cli", "replay", str(TY_COLO), QUERY,
                         str(bag)], capture_output=True, text=True, timeout=120)
     lines = p.stderr.strip().splitlines()
     assert p.returncode == 2 and len(lines) == 1, p.stderr
@@ -131,7 +131,7 @@ def test_a_bag_without_echosounder_readings_exits_2_naming_its_topics(tmp_path):
     for topic in ("/sensor_heading", "/sonar/range", "/sensor_echosounder"):
         assert topic in lines[0]
     # the same bag, told where its sounder is, replays (and its readings never cross 1.5 m)
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "replay", str(TY_COLO), QUERY,
+    p = subprocess.run([sys.executable, "-m", "cli", "replay", str(TY_COLO), QUERY,
                         str(bag), "--echosounder-topic", "/sonar/range", "--json"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode in (0, 1), p.stderr

@@ -40,7 +40,7 @@ def tools_env(tmp_path, **extra) -> dict:
 def gozone_run(tmp_path, mission_text, query, env):
     mission = tmp_path / "pond.yaml"
     mission.write_text(mission_text)
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "run", str(mission), query,
+    p = subprocess.run([sys.executable, "-m", "cli", "run", str(mission), query,
                         "--vehicle", "riptide", "--journal", str(tmp_path / "j"), "--json"],
                        capture_output=True, text=True, timeout=120, env=env)
     journal = [json.loads(line) for line in (tmp_path / "j").read_text().splitlines()]

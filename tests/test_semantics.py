@@ -202,7 +202,7 @@ def test_every_step_place_has_every_fault_exit(ty_colo):
 
 
 def test_incomplete_validation_claims_nothing_unseen():
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "validate", str(TY_COLO),
+    p = subprocess.run([sys.executable, "-m", "cli", "validate", str(TY_COLO),
                         "visit all", "--max-states", "3", "--json"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 3, p.stderr
@@ -210,7 +210,7 @@ def test_incomplete_validation_claims_nothing_unseen():
     assert doc["status"] == "incomplete"
     assert doc["safe"] is None and doc["dead_transitions"] is None
     assert not [d for d in doc["defects"] if d["kind"] in ("deadlock", "goal_unreachable")]
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "validate", str(TY_COLO),
+    p = subprocess.run([sys.executable, "-m", "cli", "validate", str(TY_COLO),
                         "visit all", "--max-states", "3"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 3 and "deadlock" not in p.stdout.replace("deadlocks 0", "")
@@ -265,12 +265,13 @@ def test_tina_export_read_back_has_validations_semantics(ty_colo, query):
 
 
 def test_an_unrunnable_net_is_bad_input_for_the_command_line(monkeypatch, capsys):
-    from gozone_runtime import cli
+    from cli import main as cli_main
+    from cli import mission as cli_mission
 
     def refuse(args, out):
         Supervisor(hand_net((5.0, 10.0), (20.0, 20.0)))
-    monkeypatch.setattr(cli, "cmd_validate", refuse)
-    assert cli.main(["validate", str(TY_COLO), "reach c1"]) == 2
+    monkeypatch.setattr(cli_mission, "cmd_validate", refuse)
+    assert cli_main.main(["validate", str(TY_COLO), "reach c1"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("gozone: error: ") and "ends at 10" in err and "Traceback" not in err
 

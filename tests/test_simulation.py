@@ -19,7 +19,7 @@ from gozone_runtime.simulate import SimOptions, make_vehicle, simulate
 from petri.mission_net import build_mission_net
 from petri.validate import validate_mission
 from reasoning import Reasoner, load_mission, parse_mission
-from vehicles.bathymetry import Bathymetry
+from bathymetry import Bathymetry
 
 ROOT = Path(__file__).resolve().parent.parent
 TY_COLO = ROOT / "examples" / "ty_colo.yaml"
@@ -97,7 +97,7 @@ def test_missing_isobath_times_out_and_aborts_with_the_safe_command(ty_colo, tmp
                                        "until: {crosses: 9.5, going: deeper}")
     bad = tmp_path / "no_isobath.yaml"
     bad.write_text(text.replace("bathymetry: ty_colo_bathy.xyz", f"bathymetry: {TY_BATHY}"))
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "simulate", str(bad),
+    p = subprocess.run([sys.executable, "-m", "cli", "simulate", str(bad),
                         "loop small_l 1 time", "--json"], capture_output=True, text=True,
                        timeout=300)
     assert p.returncode == 1, p.stderr
@@ -162,7 +162,7 @@ def test_manual_control_pauses_and_resumes_the_mission(ty_colo):
 
 def test_a_killed_run_resumes_to_the_same_end(tmp_path):
     query = "loop small_l 6 times then loop big_l 3 times"
-    base = [sys.executable, "-m", "gozone_runtime", "run", str(TY_COLO), query, "--vehicle",
+    base = [sys.executable, "-m", "cli", "run", str(TY_COLO), query, "--vehicle",
             "sim", "--seed", "3", "--json"]
     full = subprocess.run(base + ["--journal", str(tmp_path / "full.jsonl")],
                           capture_output=True, text=True, timeout=300)
@@ -196,7 +196,7 @@ def test_a_killed_run_resumes_to_the_same_end(tmp_path):
 
 def test_simulate_cli_plot_and_log(tmp_path):
     png, csv = tmp_path / "run.png", tmp_path / "run.csv"
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "simulate", str(TY_COLO),
+    p = subprocess.run([sys.executable, "-m", "cli", "simulate", str(TY_COLO),
                         EXPERIMENT, "--plot", str(png), "--log", str(csv), "--seed", "2",
                         "--json"], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
@@ -217,7 +217,7 @@ def test_simulate_cli_plot_and_log(tmp_path):
     (["--bathymetry", "/nonexistent.xyz"], "nonexistent.xyz"),
 ])
 def test_simulate_bad_options_exit_2(args, fragment):
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "simulate", str(TY_COLO),
+    p = subprocess.run([sys.executable, "-m", "cli", "simulate", str(TY_COLO),
                         "reach b1", *args], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
@@ -282,7 +282,7 @@ def test_a_vehicle_that_reaches_land_ends_grounded(tmp_path):
     assert any(e["kind"] == "grounded" for e in report.events)
     d = report.to_dict()
     assert d["status"] == "grounded" and d["grounded"] == g and d["cause"] == "land"
-    p = subprocess.run([sys.executable, "-m", "gozone_runtime", "simulate", str(path),
+    p = subprocess.run([sys.executable, "-m", "cli", "simulate", str(path),
                         "loop t 1 time"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 1, p.stderr
     assert p.stdout.startswith("grounded after") and "cause: land" in p.stdout
@@ -305,7 +305,7 @@ def test_the_safety_block_stops_the_vehicle_before_land(tmp_path):
 
 
 def test_simulate_cli_fault_options(tmp_path):
-    base = [sys.executable, "-m", "gozone_runtime", "simulate", str(TY_COLO), "loop small_l 1 time"]
+    base = [sys.executable, "-m", "cli", "simulate", str(TY_COLO), "loop small_l 1 time"]
     p = subprocess.run(base + ["--fault", "compass@20+100", "--fault", "clock@5:-30", "--json"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 1, p.stderr
@@ -344,7 +344,7 @@ def test_a_clock_fault_run_resumes_to_the_same_end(ty_colo, tmp_path):
 
 def test_resume_refuses_other_simulation_options(tmp_path):
     journal = tmp_path / "run.jsonl"
-    base = [sys.executable, "-m", "gozone_runtime", "run", str(TY_COLO), "loop small_l 1 time",
+    base = [sys.executable, "-m", "cli", "run", str(TY_COLO), "loop small_l 1 time",
             "--vehicle", "sim", "--journal", str(journal)]
     p = subprocess.run(base + ["--seed", "3", "--current", "0.02,0"], capture_output=True,
                        text=True, timeout=120)

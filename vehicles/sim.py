@@ -22,7 +22,7 @@ depth           water depth under the vehicle (the seabed's ``depth(east, north)
 ==============  =========================================================================
 
 The seabed is any object with a ``depth(east, north) -> float`` method (duck typing: the
-bathymetry grid of :mod:`vehicles.bathymetry`, or a plane in the tests). A depth that is None or
+bathymetry grid of :mod:`bathymetry`, or a plane in the tests). A depth that is None or
 NaN (off the grid, not surveyed) reads as "no bottom found" (None), and so does a negative one.
 A depth <= 0 is land: a vehicle whose true position is on land at a ping is *grounded*
 (:attr:`SimVehicle.grounded`, :attr:`SimVehicle.grounded_at`): it stops there and moves no

@@ -16,7 +16,7 @@ trailing; blank lines are ignored, and so is a first line of column names (``x y
 :func:`read_points` reads such a file and reports every problem as a :class:`BathymetryError`
 naming the file and the line. :class:`Bathymetry` grids the points (linear interpolation of
 their triangulation by default, or ordinary kriging with pykrige, inside their convex hull) or
-reads a NetCDF or GeoTIFF grid (:mod:`vehicles.bathymetry_formats`), and answers the depth
+reads a NetCDF or GeoTIFF grid (:mod:`bathymetry.formats`), and answers the depth
 anywhere: :meth:`Bathymetry.depth` for one position, fast enough for a simulator that asks at
 every time step, :meth:`Bathymetry.depth_many` for arrays.
 
@@ -51,9 +51,7 @@ nan
 from __future__ import annotations
 
 import math
-import numbers
 import os
-import re
 from typing import Callable, Iterable, Optional, Sequence, Union
 
 import numpy as np
@@ -63,8 +61,12 @@ try:  # the contour generator behind matplotlib; a marching squares of our own o
 except ImportError:  # pragma: no cover - depends on the environment
     _contourpy = None
 
-__all__ = ["Bathymetry", "BathymetryError", "read_points", "UNKNOWN", "LAND", "SHALLOW",
-           "DEEP", "KRIGING_METHODS"]
+from .axes import _axis, _check_grid_size, _nice_step, _resolution
+from .errors import BathymetryError
+from .points import _validated_points, read_points
+
+__all__ = ["Bathymetry", "BathymetryError", "read_points", "file_kind", "UNKNOWN", "LAND",
+           "SHALLOW", "DEEP", "KRIGING_METHODS"]
 
 # Codes of Bathymetry.classify(isobath): one int8 per grid node.
 UNKNOWN = -1   #: no data: off the survey, a missing cell
@@ -74,192 +76,9 @@ DEEP = 2       #: water at least as deep as the isobath: depth >= isobath
 
 KRIGING_METHODS = ("ordinary",)
 
-_FIELD_NAMES = ("east", "north", "depth")
-# a comma or semicolon with any blanks around it, or a run of blanks: one separator
-_SEPARATOR = re.compile(r"[ \t]*[,;][ \t]*|[ \t]+")
-# what float() accepts that a survey file must not hold: digit grouping with underscores
-_NOT_A_NUMBER = re.compile(r"_")
 _MAX_GRID_SIDE = 2000  # nodes on the longer side, for the default resolution
-_MAX_GRID_NODES = 25_000_000
 _EDGE = 1e-9  # grid cells: how far past the last node a position still reads the edge's depth
 
-
-class BathymetryError(ValueError):
-    """A bathymetry that cannot be used, with the file and line where the problem is.
-
-    ``path`` is None for points that did not come from a file, ``line`` is None for a
-    problem of the whole file (unreadable, too few points, all on one line).
-
-    >>> str(BathymetryError("depth is not a number: '3m'", "lake.xyz", 12))
-    "lake.xyz:12: depth is not a number: '3m'"
-    >>> str(BathymetryError("only 2 points", "lake.xyz"))
-    'lake.xyz: only 2 points'
-    """
-
-    def __init__(self, message: str, path: Optional[str] = None, line: Optional[int] = None):
-        super().__init__(message)
-        self.message = message
-        self.path = None if path is None else os.fspath(path)
-        self.line = line
-
-    def __str__(self) -> str:
-        if self.path is None:
-            return self.message if self.line is None else f"line {self.line}: {self.message}"
-        where = self.path if self.line is None else f"{self.path}:{self.line}"
-        return f"{where}: {self.message}"
-
-
-# ---------------------------------------------------------------------------------------------
-# Reading point files
-
-def read_points(path: Union[str, os.PathLike]) -> np.ndarray:
-    """Read a bathymetry point file.
-
-    Parameters
-    ----------
-    path : str or path-like
-        A text file (UTF-8) of ``east north depth`` lines, see the module's documentation.
-
-    Returns
-    -------
-    numpy.ndarray
-        Shape ``(N, 3)``, float: east, north, depth of each point in file order.
-
-    Raises
-    ------
-    BathymetryError
-        The file cannot be read or is not UTF-8; a line does not hold exactly three numbers;
-        a number is NaN or infinite; fewer than three points; all points on one straight
-        line (nothing to interpolate across). A depth <= 0 is land, not an error.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> with tempfile.NamedTemporaryFile("w", suffix=".xyz", delete=False) as f:
-    ...     _ = f.write("# east north depth\\n0 0 1.0\\n10,0,1.5  # comma\\n0;10;2.0\\n")
-    >>> read_points(f.name)
-    array([[ 0. ,  0. ,  1. ],
-           [10. ,  0. ,  1.5],
-           [ 0. , 10. ,  2. ]])
-    >>> os.unlink(f.name)
-    """
-    shown = os.fspath(path)
-    try:
-        with open(path, "rb") as f:
-            data = f.read()
-    except OSError as e:
-        raise BathymetryError(f"cannot read the file: {e.strerror or e}", shown) from None
-    if data.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte-order mark, as some editors write
-        data = data[3:]
-    rows: list[tuple[float, float, float]] = []
-    seen_header = False
-    for number, raw in enumerate(data.split(b"\n"), start=1):
-        try:
-            line = raw.decode("utf-8")
-        except UnicodeDecodeError as e:
-            raise BathymetryError(f"not UTF-8 text (byte 0x{raw[e.start]:02x} at column "
-                                  f"{e.start + 1})", shown, number) from None
-        if line.split("#", 1)[0].strip():
-            if not rows and not seen_header and _is_header(line):
-                seen_header = True  # a first line of column names, as exports write them
-                continue
-            rows.append(_parse_line(line, shown, number))
-    return _check_points(np.array(rows, dtype=float).reshape(-1, 3), shown)
-
-
-def _is_header(line: str) -> bool:
-    """A line of column names (``x y z``, ``east,north,depth``): no field is a number."""
-    fields = [f for f in _SEPARATOR.split(line.split("#", 1)[0].strip()) if f]
-    for field in fields:
-        try:
-            float(field)
-            return False
-        except ValueError:
-            pass
-    return all(re.fullmatch(r"[A-Za-z_][\w()\[\]./-]*", f) for f in fields)
-
-
-def _parse_line(line: str, path: str, number: int) -> tuple[float, float, float]:
-    text = line.split("#", 1)[0].strip()
-    fields = _SEPARATOR.split(text)
-    if "" in fields:
-        raise BathymetryError("empty field (two separators in a row, or one at an end of the "
-                              "line)", path, number)
-    if len(fields) != 3:
-        hint = " (decimal commas? write 1.5, not 1,5)" if len(fields) == 6 and "," in text \
-            else ""
-        raise BathymetryError(f"expected 3 fields 'east north depth', found {len(fields)}: "
-                              f"{text!r}{hint}", path, number)
-    values = []
-    for name, field in zip(_FIELD_NAMES, fields):
-        try:
-            if _NOT_A_NUMBER.search(field):
-                raise ValueError
-            value = float(field)
-        except ValueError:
-            raise BathymetryError(f"{name} is not a number: {field!r}", path, number) from None
-        if not math.isfinite(value):
-            raise BathymetryError(f"{name} is not a finite number: {field!r}", path, number)
-        values.append(value)
-    return values[0], values[1], values[2]
-
-
-def _check_points(points: np.ndarray, path: Optional[str]) -> np.ndarray:
-    """The checks of a whole point set: enough points, not all on one line."""
-    if len(points) < 3:
-        raise BathymetryError(f"only {len(points)} point{'s' if len(points) != 1 else ''}: a "
-                              "bathymetry needs at least 3, not all on one line", path)
-    xy = points[:, :2] - points[:, :2].mean(axis=0)
-    singular = np.linalg.svd(xy, compute_uv=False)
-    if singular[0] == 0.0 or singular[1] <= 1e-9 * singular[0]:
-        raise BathymetryError(f"all {len(points)} points lie on one straight line: nothing to "
-                              "interpolate across", path)
-    return points
-
-
-def _validated_points(points, path: Optional[str] = None) -> np.ndarray:
-    try:
-        pts = np.asarray(points, dtype=float)
-    except (TypeError, ValueError) as e:
-        raise BathymetryError(f"points must be an (N, 3) array of numbers: {e}", path) from None
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise BathymetryError(f"points must have shape (N, 3), not {pts.shape}", path)
-    bad = ~np.isfinite(pts).all(axis=1)
-    if bad.any():
-        raise BathymetryError(f"point {int(np.argmax(bad))} is not finite: "
-                              f"{pts[np.argmax(bad)].tolist()}", path)
-    return _check_points(pts, path)
-
-
-def _nice_step(value: float) -> float:
-    """The largest of 1, 2, 5 times a power of ten that is at most ``value``."""
-    power = 10.0 ** math.floor(math.log10(value))
-    for m in (5.0, 2.0, 1.0):
-        if m * power <= value * (1 + 1e-9):
-            return m * power
-    return power  # pragma: no cover - m = 1 always fits
-
-
-def _resolution(value, source: Optional[str]) -> float:
-    real = isinstance(value, numbers.Real) and not isinstance(value, bool)
-    step = float(value) if real else math.nan
-    if not (math.isfinite(step) and step > 0):
-        raise BathymetryError(f"resolution must be a positive number of metres, not {value!r}",
-                              source)
-    return step
-
-
-def _check_grid_size(x: np.ndarray, y: np.ndarray, source: Optional[str]) -> None:
-    if len(x) * len(y) > _MAX_GRID_NODES:
-        raise BathymetryError(f"a grid of {len(x)} x {len(y)} nodes is too large (at most "
-                              f"{_MAX_GRID_NODES:.0e}): choose a coarser resolution", source)
-
-
-def _axis(lo: float, hi: float, step: float, snap: bool) -> np.ndarray:
-    """Grid nodes every ``step`` covering [lo, hi]; snapped to multiples of ``step``."""
-    start = math.floor(lo / step + 1e-9) * step if snap else lo
-    count = max(2, math.ceil((hi - start) / step - 1e-9) + 1)
-    return start + step * np.arange(count, dtype=float)
 
 
 _NETCDF_EXTENSIONS = (".nc", ".nc4", ".cdf", ".netcdf")
@@ -412,7 +231,7 @@ class Bathymetry:
         Nodes inside the points' convex hull get the linear interpolation of the points'
         Delaunay triangulation (:func:`scipy.interpolate.griddata`, ``method="linear"``, the
         default), or their ordinary kriging (``kriging="ordinary"``, pykrige, see
-        :func:`vehicles.bathymetry_kriging.krige`). Nodes outside the hull are unknown (NaN):
+        :func:`bathymetry.kriging.krige`). Nodes outside the hull are unknown (NaN):
         a survey says nothing beyond its last soundings.
 
         Parameters
@@ -490,7 +309,7 @@ class Bathymetry:
             raise BathymetryError(f"the points cannot be triangulated: "
                                   f"{str(e).splitlines()[0]}", source) from None
         if kriging == "ordinary":
-            from .bathymetry_kriging import krige
+            from .kriging import krige
 
             inside = ~np.isnan(grid)
             grid[inside] = krige(pts, nodes[inside], variogram_model=variogram_model,
@@ -531,7 +350,7 @@ class Bathymetry:
         ------
         BathymetryError
             Anything :func:`read_points` or the grid readers
-            (:mod:`vehicles.bathymetry_formats`) reject; kriging asked of a grid.
+            (:mod:`bathymetry.formats`) reject; kriging asked of a grid.
         """
         shown = os.fspath(path)
         kind = file_kind(path)
@@ -541,7 +360,7 @@ class Bathymetry:
         if kriging is not None:
             raise BathymetryError(f"kriging interpolates survey points; this is a "
                                   f"{'NetCDF' if kind == 'netcdf' else 'GeoTIFF'} grid", shown)
-        from . import bathymetry_formats
+        from . import formats as bathymetry_formats
 
         reader = bathymetry_formats.read_netcdf if kind == "netcdf" else \
             bathymetry_formats.read_geotiff

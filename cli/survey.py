@@ -1,7 +1,11 @@
-"""``gozone discover``: from a bathymetry to stable cycles and a mission (DESIGN 8 and 10).
+"""The survey commands: ``discover`` and ``certify``.
 
-Registered by :func:`gozone_runtime.cli.build_parser`. ``cmd_discover(args, out)`` returns the
-exit code: 0 a mission (or its JSON), 1 no stable cycle found, 2 bad input.
+From a bathymetry to stable cycles and a mission (:mod:`discover`), and the interval proof that
+a mission's cycles are stable (:mod:`discover.certify`); DESIGN sections 8 and 10.
+``cmd_discover`` exits 0 with a mission (or its JSON), 1 when no stable cycle is chosen;
+``cmd_certify`` exits 0 when every cycle asked for is certified, 1 when one is not (the first
+failing check is named). ``certify -o MISSION_OUT.yaml`` writes a copy of the mission with its
+``stability:`` map added or updated.
 """
 
 from __future__ import annotations
@@ -9,11 +13,20 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 
-from .cli import _non_negative, _positive
-from .cli import _positive_int as _count
+from .common import (EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, UsageError, add_executor_options,
+                     non_negative, positive, positive_int)
+from .loading import load_bathymetry
 
-__all__ = ["register", "cmd_discover", "discover"]
+__all__ = ["register", "cmd_discover", "discover", "flies", "cmd_certify", "write_stability"]
+
+
+def register(sub) -> None:
+    """Add discover and certify to the parser's subparsers ``sub``."""
+    register_discover(sub)
+    register_certify(sub)
+
 
 _HEADER = "# Written by gozone discover"
 # metres between --min-depth and the shallowest isobath: the vehicle detects a crossing a
@@ -34,63 +47,54 @@ def _headings(text: str) -> tuple:
     return values
 
 
-
-
-def register(sub) -> None:
-    """Add ``discover`` to the ``gozone`` parser's subparsers ``sub``."""
+def register_discover(sub) -> None:
     c = sub.add_parser("discover", help="find stable cycles on a bathymetry and write a mission",
                        description="Find the stable cycles of a bathymetry for isobaths and "
                                    "heading lists (or search them), choose cycles that cover "
                                    "an area, join them with transitions, write the mission.")
     c.add_argument("bathymetry", metavar="BATHYMETRY",
                    help="a survey: point file (east north depth), NetCDF or GeoTIFF grid")
-    c.add_argument("--isobath", type=_positive, nargs="+", action="extend", metavar="D",
+    c.add_argument("--isobath", type=positive, nargs="+", action="extend", metavar="D",
                    help="isobath depths, metres (repeatable; default: three round depths "
                         "spread over the water)")
     c.add_argument("--headings", type=_headings, nargs="+", action="extend",
                    metavar="H1,H2,H3[,...]",
                    help="heading lists, nautical degrees (repeatable; default: the lists of "
                         "3 and 4 headings on the --lattice)")
-    c.add_argument("--lattice", type=_positive, default=45.0, metavar="DEG",
+    c.add_argument("--lattice", type=positive, default=45.0, metavar="DEG",
                    help="degrees between the headings of the searched lists, rounded to a "
                         "divisor of 360 (default 45)")
     c.add_argument("--area", metavar="F", help="polygon to cover, GeoJSON or WKT, mission "
                    "metres (default: the whole navigable area)")
-    c.add_argument("--swath", type=_positive, default=20.0, metavar="W",
+    c.add_argument("--swath", type=positive, default=20.0, metavar="W",
                    help="sensor swath, full width, metres (default 20)")
-    c.add_argument("--speed", type=_positive, default=1.0, metavar="V",
+    c.add_argument("--speed", type=positive, default=1.0, metavar="V",
                    help="cruise speed, m/s (default 1.0)")
-    c.add_argument("--max-cycles", type=_count, default=6, metavar="N",
+    c.add_argument("--max-cycles", type=positive_int, default=6, metavar="N",
                    help="cycles in the mission at most (default 6)")
-    c.add_argument("--min-side", type=_non_negative, default=40.0, metavar="M",
+    c.add_argument("--min-side", type=non_negative, default=40.0, metavar="M",
                    help="drop cycles with a side shorter than this, metres (default 40)")
-    c.add_argument("--min-distance", type=_non_negative, default=30.0, metavar="M",
+    c.add_argument("--min-distance", type=non_negative, default=30.0, metavar="M",
                    help="drop cycles closer than this to a better one (Hausdorff distance "
                         "of the tracks), metres (default 30)")
-    c.add_argument("--min-capture", type=_non_negative, default=10.0, metavar="M",
+    c.add_argument("--min-capture", type=non_negative, default=10.0, metavar="M",
                    help="drop cycles whose capture radius is below this, metres (default 10)")
-    c.add_argument("--min-angle", type=_non_negative, default=20.0, metavar="DEG",
+    c.add_argument("--min-angle", type=non_negative, default=20.0, metavar="DEG",
                    help="drop cycles with a leg meeting or leaving the isobath at a smaller "
                         "angle, degrees (default 20)")
-    c.add_argument("--max-lap-factor", type=_positive, default=0.9, metavar="K",
+    c.add_argument("--max-lap-factor", type=positive, default=0.9, metavar="K",
                    help="keep cycles whose lap factor is below this (default 0.9)")
-    c.add_argument("--min-depth", type=_non_negative, default=0.5, metavar="M",
+    c.add_argument("--min-depth", type=non_negative, default=0.5, metavar="M",
                    help="shallowest water a leg may cross, the mission's safety.min_depth "
                         "(default 0.5)")
-    c.add_argument("--smooth", type=_non_negative, default=None, metavar="M",
+    c.add_argument("--smooth", type=non_negative, default=None, metavar="M",
                    help="model the bottom smoothed by a Gaussian of M metres to find the "
                         "cycles, which are then flown over the bottom as it is (default: two "
                         "grid cells; 0: no smoothing)")
     c.add_argument("--kriging", choices=["ordinary"], default=None,
                    help="grid a point file by ordinary kriging (pykrige) instead of linear "
                         "interpolation")
-    try:
-        from .executor import add_executor_options
-        add_executor_options(c, workers_default="none: the search runs in this process")
-    except ImportError:  # pragma: no cover - the executor is part of the project
-        group = c.add_mutually_exclusive_group()
-        group.add_argument("--scheduler", metavar="ADDRESS")
-        group.add_argument("--workers", type=_count, metavar="K")
+    add_executor_options(c, workers_default="none: the search runs in this process")
     c.add_argument("-o", "--output", metavar="MISSION.yaml", help="write the mission here")
     c.add_argument("--name", metavar="NAME", help="the mission's name (default: from -o or "
                    "the bathymetry's file name)")
@@ -187,7 +191,7 @@ def flies(bathy, cycle, *, speed: float = 1.0, min_depth: float = 0.5, laps: int
     from petri.mission_net import build_mission_net
     from reasoning import Reasoner, parse_mission
 
-    from .simulate import SimOptions, simulate
+    from gozone_runtime.simulate import SimOptions, simulate
 
     original = cycle.id
     cycle.id = "c1"
@@ -250,9 +254,8 @@ def cmd_discover(args, out) -> int:
     from discover.mission_writer import mission_text, relative_bathymetry, write_mission
     from discover.search import default_isobaths
     from reasoning import load_mission
-    from vehicles.bathymetry import Bathymetry
+    from bathymetry import Bathymetry
 
-    from .cli import EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, UsageError
 
     if not os.path.exists(args.bathymetry):
         raise UsageError(f"{args.bathymetry}: no such file")
@@ -294,7 +297,7 @@ def cmd_discover(args, out) -> int:
                         min_angle=args.min_angle, smooth=args.smooth, map=mapper)
 
     if args.scheduler or args.workers:
-        from .executor import open_executor_from_args
+        from campaign.executor import open_executor_from_args
         with open_executor_from_args(args) as ex:
             found = run(ex.map)
     else:
@@ -392,3 +395,174 @@ def _print(out, args, found, isobaths, written) -> None:
         out.text(f"wrote {written}")
     if args.plot:
         out.text(f"plot: {args.plot}")
+
+
+# --- certify ----------------------------------------------------------------------------------
+def _heading_error(text: str) -> float:
+    v = non_negative(text)
+    if v >= 45.0:
+        raise argparse.ArgumentTypeError(f"expected degrees below 45, got {text}")
+    return v
+
+
+def register_certify(sub) -> None:
+    c = sub.add_parser(
+        "certify", help="prove that cycles are contractions (interval arithmetic, codac)",
+        description="Prove, for every heading within --heading-error and every bottom within "
+                    "--depth-error of the bathymetry, that each cycle's lap map is a "
+                    "contraction on a region around its fixed point. Exit 0: all certified; "
+                    "1: one is not (the first failing check is named).")
+    c.add_argument("mission", metavar="MISSION")
+    c.add_argument("cycles", metavar="CYCLE", nargs="*", help="cycles to certify (default all)")
+    c.add_argument("--bathymetry", metavar="F", help="the bottom (default: the mission's)")
+    c.add_argument("--heading-error", metavar="DEG", type=_heading_error, default=0.0,
+                   help="compass bias on every leg, degrees (default 0)")
+    c.add_argument("--depth-error", metavar="M", type=non_negative, default=0.0,
+                   help="offset of the bottom on every crossing, metres (default 0)")
+    c.add_argument("-o", "--output", metavar="MISSION_OUT.yaml",
+                   help="write the mission with its stability: map added or updated")
+    c.add_argument("--json", action="store_true", help="print one JSON document")
+    c.set_defaults(run=cmd_certify)
+
+
+def cmd_certify(args, out) -> int:
+    from reasoning import load_mission
+
+
+    mission = load_mission(args.mission)
+    seen = set()
+    for cid in args.cycles:
+        if cid not in mission.cycles:
+            known = ", ".join(mission.cycles)
+            raise UsageError(f"{args.mission}: unknown cycle '{cid}' (cycles: {known})")
+        if cid in seen:
+            raise UsageError(f"cycle '{cid}' given twice")
+        seen.add(cid)
+    if args.output is not None and os.path.abspath(args.output) == os.path.abspath(args.mission):
+        raise UsageError(f"{args.output}: -o must not overwrite the mission it reads")
+    bathy = load_bathymetry(args, mission)  # before codac: a NetCDF reader must load first
+
+    from discover.certify import NotCertifiable, certify_cycle
+
+    results = []
+    for cid in args.cycles or list(mission.cycles):
+        try:
+            results.append(certify_cycle(mission, cid, bathy, args.heading_error,
+                                         args.depth_error))
+        except NotCertifiable as exc:
+            raise UsageError(f"{args.mission}: {exc}") from None
+    if args.output is not None:
+        write_stability(args.mission, args.output, mission, results)
+    certified = all(r.certified for r in results)
+    if args.json:
+        out.json({"status": "certified" if certified else "not_certified",
+                  "heading_error": args.heading_error, "depth_error": args.depth_error,
+                  "cycles": [r.to_dict() for r in results]})
+    else:
+        out.text(f"{mission.name}: heading error {args.heading_error:g} deg, depth error "
+                 f"{args.depth_error:g} m")
+        for r in results:
+            d = r.to_dict()
+            if r.certified:
+                lo, hi = d["lap_factor"]
+                out.text(f"  {r.id}: certified: lap factor in [{lo:.4g}, {hi:.4g}], capture "
+                         f"radius {d['capture_radius']:.3g} m (around every zone), "
+                         f"contraction <= {d['contraction']:.3g} over "
+                         f"+/-{d['section_radius']:.3g} m of the isobath at {r.zone}")
+                if d["zone_offset"] is not None and d["zone_offset"] > d["capture_radius"]:
+                    out.text(f"    note: the certified cycle bounces up to "
+                             f"{d['zone_offset']:.3g} m from the mission's zones")
+            else:
+                out.text(f"  {r.id}: NOT certified: {r.failed}: {r.reason}")
+        if args.output is not None:
+            out.text(f"wrote {args.output}")
+    return EXIT_OK if certified else EXIT_NEGATIVE
+
+
+# --- writing the stability: map back ---------------------------------------------------------
+
+_TOP_KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\s*:")
+
+
+def _number(v) -> str:
+    return "null" if v is None else repr(float(v))
+
+
+def write_stability(source: str, target: str, mission, results) -> None:
+    """Copy the mission file ``source`` to ``target`` with its ``stability:`` map updated.
+
+    The rest of the file is kept as written, but for a relative ``bathymetry:`` path, which
+    becomes absolute when ``target`` is in another folder (so that the copy still finds it).
+    Entries of cycles not certified this time are kept; a cycle that failed gets
+    ``certified: false`` (its numbers, from discovery, are kept). The result is read back with
+    the mission loader.
+
+    Raises
+    ------
+    UsageError
+        ``target`` cannot be written, or the result does not load (a bug).
+    """
+    from reasoning import load_mission
+    from reasoning.mission import CycleStability
+
+
+    with open(source, encoding="utf-8") as f:
+        lines = f.read().splitlines()
+    entries = dict(mission.stability)
+    for r in results:
+        if r.certified:
+            entries[r.id] = CycleStability(float(r.to_dict()["lap_factor"][1]),
+                                           float(r.to_dict()["capture_radius"]), True)
+        else:
+            old = entries.get(r.id, CycleStability())
+            entries[r.id] = CycleStability(old.lap_factor, old.capture_radius, False)
+    block = ["stability:"] + [
+        f"  {cid}: {{lap_factor: {_number(s.lap_factor)}, capture_radius: "
+        f"{_number(s.capture_radius)}, certified: {'true' if s.certified else 'false'}}}"
+        for cid, s in entries.items()]
+    # the old top-level stability: entry, its indented (or flow) continuation lines
+    start = next((i for i, line in enumerate(lines) if _TOP_KEY.match(line)
+                  and _TOP_KEY.match(line).group(1) == "stability"), None)
+    if start is None:
+        while lines and not lines[-1].strip():
+            lines.pop()
+        lines = lines + block
+    else:
+        end = start + 1
+        last = start
+        while end < len(lines):
+            text = lines[end]
+            if text.strip() and not text.startswith((" ", "\t", "#")):
+                break
+            if text.startswith((" ", "\t")) and text.strip() and not text.strip().startswith("#"):
+                last = end
+            end += 1
+        lines = lines[:start] + block + lines[last + 1:]
+    src_dir = os.path.dirname(os.path.abspath(source))
+    dst_dir = os.path.dirname(os.path.abspath(target))
+    if mission.bathymetry is not None and src_dir != dst_dir:
+        for i, line in enumerate(lines):
+            m = re.match(r"^bathymetry\s*:\s*(\S.*?)\s*(#.*)?$", line)
+            if m:
+                value = m.group(1).strip("'\"")
+                if not os.path.isabs(value):  # the copy lives elsewhere: say where it is
+                    moved = os.path.normpath(os.path.join(src_dir, value))
+                    comment = f"   {m.group(2)}" if m.group(2) else ""
+                    lines[i] = f"bathymetry: {_quoted(moved)}{comment}"
+                break
+    text = "\n".join(lines) + "\n"
+    try:
+        with open(target, "w", encoding="utf-8") as f:
+            f.write(text)
+    except OSError as exc:
+        raise UsageError(f"{target}: cannot write: {exc.strerror or exc}") from None
+    try:
+        load_mission(target)
+    except Exception as exc:  # pragma: no cover - a bug in the edit above
+        raise UsageError(f"{target}: the mission written does not load: {exc}") from None
+
+
+def _quoted(path: str) -> str:
+    if re.fullmatch(r"[A-Za-z0-9_./+-]+", path):
+        return path
+    return "'" + path.replace("'", "''") + "'"

@@ -25,8 +25,8 @@ def plot_campaign(path, mission, setup, rows: Sequence[dict], summary: dict) -> 
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from .campaign import fly
-    from .plot import _isobaths
+    from .flights import fly
+    from gozone_runtime.plot import _isobaths
 
     fig = plt.figure(figsize=(14, 7.5), dpi=100)
     grid = fig.add_gridspec(2, 2, width_ratios=(1.5, 1.0), hspace=0.35, wspace=0.22)

@@ -1,7 +1,7 @@
 """Bathymetry grids from NetCDF (CF conventions, xarray) and GeoTIFF (rasterio) files.
 
 Both readers return a :class:`Grid`: a regular grid in metres east and north of an origin,
-depth positive down, NaN where the file has no data. :meth:`vehicles.bathymetry.Bathymetry.load`
+depth positive down, NaN where the file has no data. :meth:`bathymetry.Bathymetry.load`
 calls them by the file's extension or signature.
 
 Coordinates
@@ -81,7 +81,7 @@ class Grid:
 
 
 def _error(message: str, path):
-    from .bathymetry import BathymetryError
+    from .errors import BathymetryError
 
     return BathymetryError(message, None if path is None else os.fspath(path))
 
@@ -181,7 +181,7 @@ def _to_grid(source: _Source, crs, origin, resolution, path, exact_axes=None) ->
     source's own regular node axes and values, ``(x, y, depths[j, i])`` in increasing order,
     used as they are when no resolution was asked for (no resampling at all).
     """
-    from .bathymetry import _axis, _check_grid_size, _resolution
+    from .axes import _axis, _check_grid_size, _resolution
 
     if crs is None:
         wkt = None
@@ -239,7 +239,7 @@ def _to_grid(source: _Source, crs, origin, resolution, path, exact_axes=None) ->
 
 
 def _sample(source: _Source, x, y, to_source, path, origin, wkt) -> Grid:
-    from .bathymetry import _check_grid_size
+    from .axes import _check_grid_size
 
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)

@@ -1,8 +1,8 @@
-"""``gozone campaign`` and ``gozone identify``; registered by
-:func:`gozone_runtime.cli.build_parser`.
+"""The campaign commands: ``campaign`` and ``identify``.
 
-Each command is a function ``cmd_NAME(args, out) -> int`` (exit code) and may raise
-:class:`gozone_runtime.cli.UsageError` for bad input (exit 2).
+A mission flown many times under drawn conditions (:mod:`campaign`), and the Folaga model's
+parameters fitted to a log (:mod:`vehicles.identify`); DESIGN sections 8 and 11. Each
+``cmd_NAME(args, out)`` returns the exit code and may raise :class:`cli.common.UsageError`.
 """
 
 from __future__ import annotations
@@ -12,10 +12,14 @@ import math
 import os
 import sys
 
+from .common import (EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, UsageError, add_executor_options,
+                     positive_int)
+from .loading import load_bathymetry, validated_net
+
 
 def _range_type(name: str, lo: float = 0.0, hi=None):
     def parse(text: str):
-        from .campaign import parse_range
+        from campaign.flights import parse_range
         try:
             return parse_range(text, name, lo, hi)
         except ValueError as exc:
@@ -33,7 +37,7 @@ def _models(text: str) -> tuple:
 
 
 def _fault(text: str):
-    from .campaign import parse_fault_range
+    from campaign.flights import parse_fault_range
     try:
         return parse_fault_range(text)
     except ValueError as exc:
@@ -42,8 +46,6 @@ def _fault(text: str):
 
 def register(sub) -> None:
     """Add ``campaign`` and ``identify`` to the ``gozone`` parser's subparsers ``sub``."""
-    from .cli import _positive_int
-    from .executor import add_executor_options
 
     c = sub.add_parser("campaign", help="fly a mission many times under drawn conditions",
                        description="Fly MISSION's plan for QUERY --runs times, each run under "
@@ -52,7 +54,7 @@ def register(sub) -> None:
                        "and their causes, the duration quantiles and the arrival spread.")
     c.add_argument("mission", metavar="MISSION")
     c.add_argument("query", metavar="QUERY")
-    c.add_argument("--runs", type=_positive_int, required=True, metavar="N",
+    c.add_argument("--runs", type=positive_int, required=True, metavar="N",
                    help="how many runs to fly")
     c.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
     c.add_argument("--bathymetry", metavar="F", help="bathymetry (default: the mission's)")
@@ -104,28 +106,25 @@ def load_params(path):
 
 def _setup(args, out):
     """(mission, plan, Setup) or None after printing why the mission cannot fly."""
-    from .campaign import Setup
-    from .cli import _bathymetry, _validated_net
+    from campaign.flights import Setup
 
     params = None
     if args.params:
         if "folaga" not in args.model:
-            from .cli import UsageError
             raise UsageError("--params is for --model folaga")
         params = load_params(args.params)
-    found = _validated_net(args, out)
+    found = validated_net(args, out)
     if found is None:
         return None
     mission, plan, net = found
-    bathy = _bathymetry(args, mission)
+    bathy = load_bathymetry(args, mission)
     z = mission.zones[plan.start]
     return mission, plan, Setup(net=net, start=(z.east, z.north), bathymetry=bathy,
                                 params=params)
 
 
 def _check_faults(spec) -> None:
-    from .cli import UsageError
-    from .simulate import SimOptions
+    from gozone_runtime.simulate import SimOptions
 
     if not spec.faults:
         return
@@ -146,9 +145,8 @@ def _check_faults(spec) -> None:
 def cmd_campaign(args, out) -> int:
     import time
 
-    from .campaign import CampaignSpec, progress_bar, run_campaign, summarize, write_rows
-    from .cli import EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, UsageError
-    from .executor import open_executor_from_args
+    from campaign.flights import CampaignSpec, progress_bar, run_campaign, summarize, write_rows
+    from campaign.executor import open_executor_from_args
 
     spec = CampaignSpec(noise=args.noise, dropout=args.dropout, spikes=args.spikes,
                         current_speed=args.current_speed, current_dir=args.current_dir,
@@ -198,7 +196,7 @@ def cmd_campaign(args, out) -> int:
         doc["output"] = args.output
         extra.append(f"rows: {args.output}")
     if args.plot:
-        from .campaign_plot import plot_campaign
+        from campaign.plot import plot_campaign
         try:
             plot_campaign(args.plot, mission, setup, rows, summary)
         except OSError as exc:
@@ -266,7 +264,6 @@ def campaign_text(doc: dict) -> list:
 
 
 def cmd_identify(args, out) -> int:
-    from .cli import EXIT_OK, UsageError
     from vehicles.identify import identify, read_log
     from vehicles.folaga_model import save_params
 

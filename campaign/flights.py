@@ -14,10 +14,10 @@ numbers that carry their uncertainty:
 - :func:`summarize` turns the rows into the campaign's answer: the success probability with
   its 95% Wilson interval (:func:`wilson_interval`), the counts per status and cause, the
   duration quantiles and the arrival spread per zone;
-- :func:`run_campaign` puts them together on an :mod:`gozone_runtime.executor`.
+- :func:`run_campaign` puts them together on an :mod:`campaign.executor`.
 
 The mission net and the bathymetry go to each worker once (in the partial that
-:meth:`gozone_runtime.executor.Executor.map` ships), the conditions with each batch.
+:meth:`campaign.executor.Executor.map` ships), the conditions with each batch.
 """
 
 from __future__ import annotations
@@ -201,7 +201,7 @@ class Setup:
 
     net: object                        # petri.mission_net.MissionNet
     start: Tuple[float, float]
-    bathymetry: object                 # vehicles.bathymetry.Bathymetry
+    bathymetry: object                 # bathymetry.Bathymetry
     params: object = None              # vehicles.folaga_model.FolagaParams or None
     dt: float = 0.1
     t_max: Optional[float] = None
@@ -216,7 +216,7 @@ def _faults_of(text: str) -> tuple:
 
 def sim_options(setup: Setup, conditions: dict, record_every: int = 1000):
     """The :class:`~gozone_runtime.simulate.SimOptions` of one run."""
-    from .simulate import SimOptions
+    from gozone_runtime.simulate import SimOptions
 
     extra = {}
     names = {f.name for f in fields(SimOptions)}
@@ -261,7 +261,7 @@ def fly(setup: Setup, conditions: dict, *, keep_trajectory: bool = False):
     With ``keep_trajectory`` returns ``(row, report)`` (for drawing a failed run's track).
     A run that raises (a bug) is the row of status ``error``, its cause the exception.
     """
-    from .simulate import simulate
+    from gozone_runtime.simulate import simulate
 
     options = sim_options(setup, conditions, record_every=5 if keep_trajectory else 100000)
     try:
@@ -361,7 +361,7 @@ def summarize(rows: Sequence[dict]) -> dict:
 def run_campaign(setup: Setup, spec: CampaignSpec, runs: int, seed: int, executor,
                  progress: Optional[Callable[[int, int], None]] = None) -> List[dict]:
     """Draw ``runs`` conditions and fly them on ``executor`` (anything with
-    ``map(fn, items, progress=...)``: :class:`gozone_runtime.executor.Executor`); the rows,
+    ``map(fn, items, progress=...)``: :class:`campaign.executor.Executor`); the rows,
     in run order."""
     conditions = [spec.draw(seed, i) for i in range(runs)]
     return executor.map(partial(fly, setup), conditions, progress=progress)

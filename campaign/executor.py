@@ -2,7 +2,7 @@
 
 ::
 
-    from gozone_runtime.executor import open_executor
+    from campaign.executor import open_executor
 
     with open_executor(scheduler=None, workers=2) as ex:     # a local cluster of 2 processes
         results = ex.map(fn, items)                          # [fn(x) for x in items], in order
@@ -32,7 +32,6 @@ partial of one): the workers unpickle it.
 
 from __future__ import annotations
 
-import argparse
 import logging
 import math
 import os
@@ -44,7 +43,7 @@ from typing import Callable, Iterator, List, Optional, Sequence
 from reasoning.errors import GozoneError
 
 __all__ = ["Executor", "ExecutorError", "open_executor", "open_executor_from_args",
-           "add_executor_options", "batches", "project_version"]
+           "batches", "project_version"]
 
 #: Seconds to wait for a scheduler, for workers and for the probe's answer.
 PROBE_TIMEOUT = 30.0
@@ -212,7 +211,7 @@ class Executor:
 
 #: What a worker must import (finding a submodule imports its package: the runtime imports
 #: the supervisor, the nets, the reasoning and the vehicles).
-_MODULES = ("gozone_runtime.simulate", "gozone_runtime.campaign")
+_MODULES = ("gozone_runtime.simulate", "campaign.flights")
 _INSTALL = "install it on every worker node (pip install of this repository, same version)"
 
 
@@ -369,24 +368,7 @@ def _reachable(address: str, timeout: float) -> str:
     return address
 
 
-def add_executor_options(parser: argparse.ArgumentParser,
-                         workers_default: str = "the machine's cores") -> None:
-    """Add ``--scheduler ADDRESS | --workers K`` (mutually exclusive) to ``parser``;
-    ``workers_default`` says in the help what happens without either."""
-    group = parser.add_mutually_exclusive_group()
-    group.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run on this dask cluster (tcp://HOST:PORT, started with "
-                            "`dask scheduler` and `dask worker`)")
-    group.add_argument("--workers", metavar="K", type=_workers,
-                       help=f"local worker processes (default: {workers_default})")
-
-
-def _workers(text: str) -> int:
-    from .cli import _positive_int  # the CLI's whole-number type (imported late: no cycle)
-    return _positive_int(text)
-
-
 def open_executor_from_args(args, **kwargs):
-    """:func:`open_executor` with the options :func:`add_executor_options` added."""
+    """:func:`open_executor` with the command line's ``--scheduler`` and ``--workers``."""
     return open_executor(getattr(args, "scheduler", None), getattr(args, "workers", None),
                          **kwargs)

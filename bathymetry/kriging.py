@@ -11,7 +11,7 @@ halved until that is at most :data:`TILE_POINTS`), so that memory stays bounded 
 while every node sees exactly the neighbourhood a single kriging of all the points would give
 it.
 
-Only :func:`krige` is public; :class:`vehicles.bathymetry.Bathymetry` calls it for
+Only :func:`krige` is public; :class:`bathymetry.Bathymetry` calls it for
 ``from_points(..., kriging="ordinary")`` and ``load(..., kriging="ordinary")``.
 """
 
@@ -32,7 +32,7 @@ _PARAMETER_NAMES = {"linear": ("slope", "nugget"), "power": ("scale", "exponent"
 
 
 def _error(message: str, source: Optional[str]):
-    from .bathymetry import BathymetryError
+    from .errors import BathymetryError
 
     return BathymetryError(message, source)
 

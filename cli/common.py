@@ -1,0 +1,164 @@
+"""What every ``gozone`` command shares: exit codes, usage errors, argument types, output.
+
+DESIGN section 8. Exit codes: 0 success; 1 a negative answer (no route, defects, aborted); 2 bad
+input or usage, one line ``gozone: error: ...`` on stderr and never a traceback; 3 a resource
+limit reached; 4 an internal error (a bug: ``GOZONE_DEBUG=1`` shows its traceback). With
+``--json`` exactly one JSON document is printed on stdout, errors included.
+
+Nothing here imports a command module or the parser (:mod:`cli.main`): the command families
+import this module, never each other.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+__all__ = ["EXIT_OK", "EXIT_NEGATIVE", "EXIT_USAGE", "EXIT_LIMIT", "EXIT_INTERNAL", "UsageError",
+           "Parser", "Output", "print_error", "program_version", "pair", "fraction",
+           "non_negative", "positive", "positive_int", "memory_size", "fault_spec",
+           "max_steps_option", "add_executor_options", "write_file"]
+
+EXIT_OK, EXIT_NEGATIVE, EXIT_USAGE, EXIT_LIMIT, EXIT_INTERNAL = 0, 1, 2, 3, 4
+
+
+class UsageError(Exception):
+    """Bad command-line usage (exit 2)."""
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, no usage dump
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def program_version() -> str:
+    try:
+        from importlib.metadata import version
+        return version("gozone")
+    except Exception:  # pragma: no cover - running from a bare checkout
+        return "unknown"
+
+
+# --- argument types -------------------------------------------------------------------------
+def pair(text: str) -> tuple:
+    try:
+        e, n = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected E,N (two numbers), got {text!r}") from None
+    if not (math.isfinite(e) and math.isfinite(n)):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    return (e, n)
+
+
+def fraction(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {text}")
+    return v
+
+
+def non_negative(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text}")
+    return v
+
+
+def positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text}")
+    return v
+
+
+def positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {n}")
+    return n
+
+
+def memory_size(text: str) -> int:
+    from petri.explore import parse_memory
+    try:
+        return parse_memory(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def fault_spec(text: str):
+    from vehicles.faults import FaultError, parse_fault
+    try:
+        return parse_fault(text)
+    except FaultError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def max_steps_option(c) -> None:
+    from reasoning.limits import DEFAULT_MAX_STEPS
+    c.add_argument("--max-steps", metavar="N", type=positive_int, default=DEFAULT_MAX_STEPS,
+                   help=f"refuse plans longer than N steps (exit 3); default {DEFAULT_MAX_STEPS}")
+
+
+def add_executor_options(parser: argparse.ArgumentParser,
+                         workers_default: str = "the machine's cores") -> None:
+    """Add ``--scheduler ADDRESS | --workers K`` (mutually exclusive) to ``parser``;
+    ``workers_default`` says in the help what happens without either."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on this dask cluster (tcp://HOST:PORT, started with "
+                            "`dask scheduler` and `dask worker`)")
+    group.add_argument("--workers", metavar="K", type=positive_int,
+                       help=f"local worker processes (default: {workers_default})")
+
+
+# --- output ---------------------------------------------------------------------------------
+def write_file(path: str, data, what: str) -> None:
+    try:
+        mode = "wb" if isinstance(data, bytes) else "w"
+        with open(path, mode, **({} if mode == "wb" else {"encoding": "utf-8"})) as f:
+            f.write(data)
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot write {what}: {exc.strerror or exc}") from None
+
+
+class Output:
+    """Where a command writes: text for people, or one JSON document."""
+
+    def __init__(self, stream):
+        self.stream = stream
+        self.json_done = False
+
+    def text(self, line: str) -> None:
+        self.stream.write(line + "\n")
+
+    def raw(self, text: str) -> None:
+        self.stream.write(text)
+
+    def json(self, doc) -> None:
+        if self.json_done:  # pragma: no cover - a command bug
+            raise RuntimeError("a second JSON document")
+        self.json_done = True
+        self.stream.write(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+
+
+def print_error(out: Output, wants_json: bool, message: str, code: int) -> int:
+    message = " ".join(message.split("\n"))
+    sys.stderr.write(f"gozone: error: {message}\n")
+    if wants_json and not out.json_done:
+        out.json({"status": "error", "error": message, "exit": code})
+    return code

@@ -1,0 +1,557 @@
+"""The flight commands: ``simulate``, ``run``, ``replay`` and ``watchdog``.
+
+A validated mission net flown on the simulator, the Folaga (ROS1) or the Riptide (MOOS), or
+replayed on a record; and the Folaga's watchdog node, with how ``run`` starts it in a process
+of its own (:func:`start_watchdog`). DESIGN sections 7 and 8. Each ``cmd_NAME(args, out)``
+returns the exit code and may raise :class:`cli.common.UsageError`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+import xmlrpc.client
+from typing import Optional
+
+from .common import (EXIT_NEGATIVE, EXIT_OK, UsageError, fault_spec, fraction, max_steps_option,
+                     non_negative, pair, positive, print_error)
+from .loading import folaga_params, load_bathymetry, validated_net
+
+__all__ = ["register", "cmd_simulate", "cmd_run", "cmd_replay", "cmd_watchdog",
+           "start_watchdog", "WatchdogProcess"]
+
+
+def register(sub) -> None:
+    """Add simulate, run, replay and watchdog to the parser's subparsers ``sub``."""
+    c = sub.add_parser("simulate", help="fly the query's validated net on a simulated vehicle")
+    c.add_argument("mission", metavar="MISSION")
+    c.add_argument("query", metavar="QUERY")
+    _sim_options(c)
+    c.add_argument("--json", action="store_true", help="print the simulation report JSON")
+    c.add_argument("--plot", metavar="F.png", help="draw the trajectory over the bathymetry")
+    c.add_argument("--log", metavar="F.csv", help="write one CSV row per observation")
+    max_steps_option(c)
+    c.set_defaults(run=cmd_simulate)
+
+    c = sub.add_parser("run", help="validate, then run the mission on a vehicle, with a journal")
+    c.add_argument("mission", metavar="MISSION")
+    c.add_argument("query", metavar="QUERY")
+    c.add_argument("--vehicle", required=True, choices=["sim", "folaga", "riptide"],
+                   help="sim: the simulator, as fast as it goes; folaga: the Folaga over ROS1 "
+                        "(a rospy node named gozone, ROS parameters in docs/vehicles.md); "
+                        "riptide: the Riptide over MOOS (pymoos, else uXMS and uPokeDB)")
+    c.add_argument("--journal", metavar="F", help="the journal (default MISSION-NAME.journal)")
+    c.add_argument("--resume", action="store_true", help="continue the run in the journal")
+    c.add_argument("--pace", type=non_negative, metavar="X",
+                   help="sim: X simulated seconds per wall-clock second (default: flat out)")
+    c.add_argument("--moos", metavar="F.moos", help="riptide: the MOOS community's .moos file")
+    c.add_argument("--moos-host", default="localhost", metavar="HOST",
+                   help="riptide: MOOSDB host (default localhost)")
+    c.add_argument("--moos-port", type=int, default=9000, metavar="PORT",
+                   help="riptide: MOOSDB port (default 9000)")
+    c.add_argument("--no-watchdog", action="store_true",
+                   help="folaga: do not start the watchdog node (gozone watchdog) that zeroes "
+                        "the thrust when this run dies")
+    _sim_options(c)
+    c.add_argument("--json", action="store_true", help="print the run report JSON")
+    max_steps_option(c)
+    c.set_defaults(run=cmd_run)
+
+    c = sub.add_parser("replay", help="what the supervisor decides on a recorded ROS1 bag")
+    c.add_argument("mission", metavar="MISSION")
+    c.add_argument("query", metavar="QUERY")
+    c.add_argument("bag", metavar="BAG")
+    c.add_argument("--tolerance", type=non_negative, default=1.0, metavar="S",
+                   help="seconds a firing may differ from the recorded one (default 1)")
+    for name, default in (("echosounder", "/sensor_echosounder"), ("heading", "/sensor_heading"),
+                          ("manual", "/manual_control"), ("state", "/gozone/state"),
+                          ("observation", "/gozone/observation")):
+        c.add_argument(f"--{name}-topic", default=default, metavar="TOPIC",
+                       help=f"default {default}")
+    c.add_argument("--json", action="store_true", help="print the replay report JSON")
+    c.set_defaults(run=cmd_replay)
+
+    c = sub.add_parser(
+        "watchdog", help="Folaga watchdog node: zero the thrust when /gozone/state falls silent",
+        description="A rospy node (gozone_watchdog) that publishes 0 on /aww_forward and "
+                    "/aww_turn (and the dive pumps' surface command) when /gozone/state falls "
+                    "silent, and keeps them at 0 until it comes back. `gozone run --vehicle "
+                    "folaga` starts one unless --no-watchdog. ROS parameters in "
+                    "docs/vehicles.md.")
+    c.add_argument("--timeout", type=positive, metavar="S",
+                   help="seconds of silence before zeroing (default ~timeout, else 2)")
+    c.add_argument("--rate", type=positive, metavar="HZ",
+                   help="re-publication rate while tripped (default ~rate, else 10)")
+    c.set_defaults(run=cmd_watchdog)
+
+
+def _sim_options(c) -> None:
+    c.add_argument("--bathymetry", metavar="F",
+                   help="point file, NetCDF or GeoTIFF grid (default: the mission's)")
+    c.add_argument("--kriging", choices=["ordinary"],
+                   help="grid a point file by ordinary kriging (pykrige) instead of the "
+                        "linear interpolation")
+    c.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    c.add_argument("--noise", type=non_negative, default=0.02, metavar="S",
+                   help="echosounder noise, metres (default 0.02)")
+    c.add_argument("--dropout", type=fraction, default=0.0, metavar="P",
+                   help="probability of a missing reading")
+    c.add_argument("--spikes", type=fraction, default=0.0, metavar="P",
+                   help="probability of a spike reading")
+    c.add_argument("--current", type=pair, default=(0.0, 0.0), metavar="E,N",
+                   help="constant current, m/s east and north")
+    c.add_argument("--offset", type=pair, default=(0.0, 0.0), metavar="E,N",
+                   help="start this many metres east, north of the start zone")
+    c.add_argument("--model", choices=["kinematic", "folaga"], default="kinematic",
+                   help="vehicle model (default kinematic)")
+    c.add_argument("--params", metavar="F.yaml",
+                   help="the Folaga's parameters for --model folaga (from gozone identify)")
+    c.add_argument("--fault", action="append", type=fault_spec, default=[],
+                   metavar="KIND@T[+D]",
+                   help="inject a fault (repeatable): echosounder@T[+D], compass@T[+D], "
+                        "freeze@T[+D] (no readings, or the last one again, from T s for D s "
+                        "or for ever), clock@T:S (the vehicle's clock jumps by S s)")
+
+
+def _simulation(args, out, journal=None, resume=False, pace=None):
+    from gozone_runtime.simulate import SimOptions, simulate
+
+    found = validated_net(args, out)
+    if found is None:
+        return None
+    mission, plan, net = found
+    bathy = load_bathymetry(args, mission)
+    options = SimOptions(model=args.model, seed=args.seed, noise=args.noise,
+                         dropout=args.dropout, spikes=args.spikes, current=args.current,
+                         offset=args.offset, faults=tuple(args.fault),
+                         params=folaga_params(args))
+    z = mission.zones[plan.start]
+    report = simulate(net, (z.east, z.north), bathy, options, journal=journal, resume=resume,
+                      log_path=getattr(args, "log", None), pace=pace)
+    return mission, net, bathy, report
+
+
+def _print_simulation(out, report, extra=()):
+    d = report.to_dict()
+    pace = f", {d['speedup']:.0f}x real time" if d["speedup"] else ""
+    out.text(f"{report.status} after {report.sim_time:.1f} s of mission time "
+             f"({report.wall_time:.2f} s wall{pace}), {len(report.fired)} firings"
+             + (f"; cause: {report.cause}" if report.cause else ""))
+    if report.grounded:
+        g = report.grounded
+        out.text(f"grounded at ({g['east']:.1f}, {g['north']:.1f}) m, {g['t']:.1f} s into the "
+                 f"run: land (depth {g['depth']:.2f} m)")
+    if report.faults:
+        out.text("faults injected: " + " ".join(f.text() for f in report.faults))
+    out.text("laps: " + (", ".join(f"{c} {n}" for c, n in report.laps.items()) or "none"))
+    out.text("arrivals (east, north) and spread lap over lap:")
+    for zone, arr in report.arrivals.items():
+        pos = " ".join(f"({a['east']:.1f}, {a['north']:.1f})" for a in arr)
+        spread = " ".join(f"{s:.1f}" for s in report.spread.get(zone, [])) or "-"
+        out.text(f"  {zone:<10} {pos}   spread m: {spread}")
+    for e in report.events:
+        out.text(f"event at {e['t']:.1f} s: {e['kind']}: {e['message']}")
+    for line in extra:
+        out.text(line)
+
+
+def cmd_simulate(args, out) -> int:
+    from gozone_runtime.plot import plot_simulation
+
+    found = _simulation(args, out)
+    if found is None:
+        return EXIT_NEGATIVE
+    mission, net, bathy, report = found
+    extra = []
+    if args.plot:
+        try:
+            plot_simulation(args.plot, mission, net, bathy, report)
+        except OSError as exc:
+            raise UsageError(f"{args.plot}: cannot write the plot: {exc.strerror or exc}") from None
+        extra.append(f"plot: {args.plot}")
+    if args.log:
+        extra.append(f"log: {args.log}")
+    if args.json:
+        out.json(report.to_dict())
+    else:
+        _print_simulation(out, report, extra)
+    return EXIT_OK if report.status == "done" else EXIT_NEGATIVE
+
+
+def cmd_run(args, out) -> int:
+    journal = args.journal or f"{os.path.splitext(os.path.basename(args.mission))[0]}.journal"
+    if args.resume and not os.path.exists(journal):
+        raise UsageError(f"{journal}: no journal to resume")
+    if args.vehicle == "folaga":
+        return _run_folaga(args, out, journal)
+    if args.vehicle == "riptide":
+        return _run_riptide(args, out, journal)
+    found = _simulation(args, out, journal=journal, resume=args.resume, pace=args.pace or None)
+    if found is None:
+        return EXIT_NEGATIVE
+    report = found[3]
+    if args.json:
+        d = report.to_dict()
+        d["journal"] = journal
+        out.json(d)
+    else:
+        _print_simulation(out, report, [f"journal: {journal}"])
+    return EXIT_OK if report.status == "done" else EXIT_NEGATIVE
+
+
+def _sigterm_interrupts():
+    """Make SIGTERM raise KeyboardInterrupt; returns the previous handler (None when this is
+    not the main thread, where handlers cannot be set)."""
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+    try:
+        return signal.signal(signal.SIGTERM, interrupt)
+    except ValueError:
+        return None
+
+
+def _run_folaga(args, out, journal) -> int:
+    """``gozone run --vehicle folaga``: the validated net flies the Folaga over ROS1.
+
+    A rospy node named ``gozone`` runs the adapter (:class:`vehicles.folaga.FolagaROS`) with the
+    mission's origin and ``safety.sensor_timeout``; the run loop paces itself on ROS time
+    (``advance=adapter.wait``), so a simulated ``/clock`` under ``/use_sim_time`` works too. The
+    adapter's echosounder and compass events go into the journal with the supervisor's. Unless
+    ``--no-watchdog``, ``gozone watchdog`` is started first (once the master answers), in a
+    session of its own (it outlives this process); the Folaga is not commanded before it is
+    up, and it is stopped after the adapter has stopped the Folaga.
+    """
+    from vehicles.folaga import FolagaConfigError, FolagaError, FolagaROS, import_ros
+
+    from gozone_runtime.loop import run as run_loop
+    from gozone_runtime.supervisor import Supervisor
+
+    try:
+        rospy = import_ros().rospy
+        import rosgraph
+    except (FolagaError, ImportError) as exc:
+        raise UsageError(str(exc)) from None
+    if not rosgraph.is_master_online():
+        raise UsageError(f"no ROS master at {rosgraph.get_master_uri()}: start roscore (or the "
+                         "Folaga's launch file) first, or set ROS_MASTER_URI")
+    # The watchdog comes up while the mission is planned and validated (both take a moment).
+    watchdog = None if args.no_watchdog else start_watchdog(journal + ".watchdog.log")
+    try:
+        found = validated_net(args, out)
+    except BaseException:
+        if watchdog is not None:
+            watchdog.stop()
+        raise
+    if found is None:
+        if watchdog is not None:
+            watchdog.stop()
+        return EXIT_NEGATIVE
+    mission, plan, net = found
+    vehicle = sup = None
+    # SIGTERM (systemd, roslaunch's escalation, kill) stops like Ctrl-C: through the `finally`
+    # below, which stops the thrust, and `gozone: interrupted`.
+    previous_term = _sigterm_interrupts()
+    try:
+        rospy.init_node("gozone", disable_signals=True)
+        try:
+            settings = None
+            if getattr(args, "params", None):
+                from vehicles.folaga_model import read_parameter_file
+                settings = read_parameter_file(args.params).adapter_settings()
+            vehicle = FolagaROS(origin=mission.origin,
+                                sensor_timeout=mission.safety.sensor_timeout,
+                                settings=settings)
+            if watchdog is not None:  # up before the first command, or no run
+                watchdog.wait_up()
+            vehicle.wait_ready()
+        except (FolagaConfigError, FolagaError, RuntimeError) as exc:
+            raise UsageError(str(exc)) from None
+        # the compass is watched too: a silent one aborts (compass_lost)
+        sup = (Supervisor.resume(journal, expect=net) if args.resume
+               else Supervisor(net, journal=journal, sensors=("echosounder", "compass")))
+        vehicle.set_state_source(lambda: {**sup.state(), "marking": {sup.place: 1}})
+        first: list = []
+        forwarded = [0]
+
+        def watch(obs, cmd):
+            if not first:
+                first.append(obs.t)
+            new = vehicle.events[forwarded[0]:]  # a plain list, only ever appended to
+            forwarded[0] += len(new)
+            for e in new:
+                if e["kind"].startswith(("echosounder", "compass")):
+                    sup.report_event(e["t"], e["kind"], e["message"])  # into the journal too
+
+        resumed_from = len(sup.fired) if args.resume else None
+        try:
+            result = run_loop(sup, vehicle, period=1.0 / vehicle.config.observe_rate,
+                              t_max=math.inf, advance=vehicle.wait, on_observation=watch)
+        except FolagaError as exc:
+            return print_error(out, args.json, f"mission interrupted: {exc} (journal: {journal}; "
+                          "--resume continues it)", EXIT_NEGATIVE)
+    finally:
+        if vehicle is not None:
+            vehicle.close()
+        if sup is not None:
+            sup.close()
+        rospy.signal_shutdown("gozone run is over")
+        if watchdog is not None:  # the Folaga is stopped: the watchdog has nothing to guard
+            watchdog.stop()
+        if previous_term is not None:
+            signal.signal(signal.SIGTERM, previous_term)
+    return _report_run(out, args, "folaga", result, sup, first, vehicle.events, resumed_from,
+                       journal, own_events=("echosounder", "compass"))
+
+
+def _report_run(out, args, name, result, sup, first, vehicle_events, resumed_from, journal,
+                own_events=()) -> int:
+    """Print what a run on a real vehicle did; the exit code."""
+    mission_time = result.sim_time - first[0] - sup.paused_total if first else 0.0
+    if args.json:
+        out.json({"status": result.status, "vehicle": name, "mission_time": mission_time,
+                  "paused": sup.paused_total, "wall_time": result.wall_time,
+                  "fired": result.fired, "events": result.events,
+                  "vehicle_events": list(vehicle_events), "observations": result.observations,
+                  "resumed_from": resumed_from, "journal": journal})
+    else:
+        out.text(f"{result.status} after {mission_time:.1f} s of mission time "
+                 f"({sup.paused_total:.1f} s paused, {result.wall_time:.1f} s wall), "
+                 f"{len(result.fired)} firings")
+        for f in result.fired:
+            out.text(f"  {f['t']:.1f}  {f['transition']}  (step {f['step']}) -> {f['to']}")
+        for e in vehicle_events:
+            out.text(f"vehicle at {e['t']:.1f} s: {e['kind']}: {e['message']}")
+        for e in result.events:
+            if not e["kind"].startswith(own_events or ("\0",)):
+                out.text(f"event at {e['t']:.1f} s: {e['kind']}: {e['message']}")
+        out.text(f"journal: {journal}")
+    return EXIT_OK if result.status == "done" else EXIT_NEGATIVE
+
+
+def _run_riptide(args, out, journal) -> int:
+    """``gozone run --vehicle riptide``: the validated net flies the Riptide over MOOS.
+
+    :class:`vehicles.riptide.RiptideBridge` posts DESIRED_HEADING, DESIRED_SPEED and
+    DESIRED_DEPTH (re-posted at 2 Hz, inside the Riptide's 3 s motor reset) and reads
+    NAV_HEADING, NAV_DEPTH, NAV_ALTITUDE and MOOS_MANUAL_OVERIDE, through pymoos when it
+    imports, else one streaming ``uXMS`` and ``uPokeDB``. The loop observes twice a second on
+    the host's clock; the supervisor watches the echosounder and the compass (NAV_HEADING),
+    the bridge stops the Riptide itself when NAV data goes stale for the mission's
+    ``safety.sensor_timeout``. Every bridge event goes into the journal (``riptide_KIND``),
+    those of the final stop too.
+    """
+    import queue
+
+    from vehicles.riptide import RiptideBridge
+
+    from gozone_runtime.loop import run as run_loop
+    from gozone_runtime.supervisor import Supervisor
+
+    found = validated_net(args, out)
+    if found is None:
+        return EXIT_NEGATIVE
+    mission, _, net = found
+    previous_term = _sigterm_interrupts()
+    bridge = sup = None
+    pending: queue.SimpleQueue = queue.SimpleQueue()  # every event, from any thread
+
+    def forward():
+        while True:
+            try:
+                e = pending.get_nowait()
+            except queue.Empty:
+                return
+            detail = ", ".join(f"{k}={v}" for k, v in e.items() if k not in ("t", "kind", "seq"))
+            sup.report_event(e["t"], f"riptide_{e['kind']}", detail)
+
+    try:
+        try:
+            bridge = RiptideBridge.connect(prefer="auto", host=args.moos_host,
+                                           port=args.moos_port, moos_file=args.moos,
+                                           sensor_timeout=mission.safety.sensor_timeout,
+                                           on_event=pending.put)
+        except (OSError, ValueError) as exc:
+            raise UsageError(f"cannot reach the Riptide's MOOSDB: {exc}") from None
+        sup = (Supervisor.resume(journal, expect=net) if args.resume
+               else Supervisor(net, journal=journal, sensors=("echosounder", "compass")))
+        first: list = []
+
+        def watch(obs, cmd):
+            if not first:
+                first.append(obs.t)
+            forward()
+
+        resumed_from = len(sup.fired) if args.resume else None
+        result = run_loop(sup, bridge, period=0.5, t_max=math.inf, advance=bridge.advance,
+                          on_observation=watch)
+    finally:
+        if bridge is not None:
+            bridge.close()  # the final stop, posted in full
+        if sup is not None:
+            forward()
+            sup.close()
+        if previous_term is not None:
+            signal.signal(signal.SIGTERM, previous_term)
+    return _report_run(out, args, "riptide", result, sup, first,
+                       [{"t": e["t"], "kind": e["kind"], "message": ", ".join(
+                           f"{k}={v}" for k, v in e.items() if k not in ("t", "kind", "seq"))}
+                        for e in bridge.events], resumed_from, journal,
+                       own_events=("riptide_",))
+
+
+def cmd_replay(args, out) -> int:
+    from gozone_runtime.replay import replay
+
+    found = validated_net(args, out)
+    if found is None:
+        return EXIT_NEGATIVE
+    _, _, net = found
+    topics = {k: getattr(args, f"{k}_topic") for k in ("echosounder", "heading", "manual",
+                                                        "state", "observation")}
+    report = replay(net, args.bag, topics=topics, tolerance=args.tolerance)
+    if args.json:
+        out.json(report.to_dict())
+    else:
+        span = "" if report.start is None else f" over {report.end - report.start:.1f} s"
+        out.text(f"replayed {report.observations} echosounder readings{span}: {report.status}"
+                 + (f" ({report.cause})" if report.cause else ""))
+        for f in report.fired:
+            out.text(f"  {f['time']:10.2f}  {f['transition']}")
+        if report.recorded is None:
+            out.text("the bag records no supervisor state to compare with")
+        elif not report.differences:
+            out.text(f"same firings as recorded ({len(report.recorded)})")
+        for d in report.differences:
+            out.text(f"difference: {d['message']}")
+    bad = report.differences or report.status == "aborted"
+    return EXIT_NEGATIVE if bad else EXIT_OK
+
+
+# --- the Folaga's watchdog ------------------------------------------------------------------
+def cmd_watchdog(args, out) -> int:
+    """Run the watchdog until SIGINT/SIGTERM or ROS shuts it down; one line per change on
+    stdout (flushed: the run sends it to a log file)."""
+    from vehicles.folaga import FolagaError, import_ros
+    from vehicles.folaga_watchdog import run_watchdog
+
+    try:
+        ros = import_ros()
+        import rosgraph
+    except (FolagaError, ImportError) as exc:
+        raise UsageError(str(exc)) from None
+    if not rosgraph.is_master_online():
+        raise UsageError(f"no ROS master at {rosgraph.get_master_uri()}: start roscore first, "
+                         "or set ROS_MASTER_URI")
+    stop = threading.Event()
+
+    def on_signal(signum, frame):
+        stop.set()
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+
+    def log(line: str) -> None:
+        out.text(f"gozone watchdog: {line}")
+        try:
+            sys.stdout.flush()
+        except (OSError, ValueError):
+            pass
+
+    try:
+        run_watchdog(ros, timeout=args.timeout, rate=args.rate, log=log, stop=stop)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+        ros.rospy.signal_shutdown("gozone watchdog is over")
+    return EXIT_OK
+
+
+class WatchdogProcess:
+    """A ``gozone watchdog`` started by :func:`start_watchdog`: its process and log."""
+
+    def __init__(self, proc: subprocess.Popen, log_path: str):
+        self.proc, self.log_path = proc, log_path
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def last_line(self) -> str:
+        try:
+            with open(self.log_path, encoding="utf-8", errors="replace") as f:
+                lines = [s.strip() for s in f if s.strip()]
+        except OSError:
+            return ""
+        return lines[-1] if lines else ""
+
+    def wait_up(self, timeout: float = 30.0) -> None:
+        """Wait until this very process is registered as the watchdog node and subscribes to
+        the state topic (a watchdog left over from a killed run is another pid).
+
+        Raises
+        ------
+        RuntimeError
+            It exited, or did not come up within ``timeout`` wall seconds.
+        """
+        import rosgraph
+        from vehicles.folaga_watchdog import NODE_NAME
+
+        master = rosgraph.Master("/gozone_run")
+        node = "/" + NODE_NAME
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"the watchdog exited ({self.proc.returncode}): "
+                                   f"{self.last_line() or 'no output'} (log {self.log_path})")
+            try:
+                uri = master.lookupNode(node)
+                code, _, pid = xmlrpc.client.ServerProxy(uri).getPid("/gozone_run")
+                if code == 1 and pid == self.proc.pid:
+                    _, subscribers, _ = master.getSystemState()
+                    if any(node in nodes for _, nodes in subscribers):
+                        return
+            except Exception:  # not registered yet (rosgraph.MasterError, socket errors)
+                pass
+            time.sleep(0.05)
+        raise RuntimeError(f"the watchdog did not come up in {timeout:g} s (log "
+                           f"{self.log_path}); --no-watchdog runs without it")
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """SIGTERM, then SIGKILL: for a run that ended by itself (it has stopped the Folaga)."""
+        if self.proc.poll() is not None:
+            return
+        for sig, wait in ((signal.SIGTERM, timeout), (signal.SIGKILL, 5.0)):
+            try:
+                self.proc.send_signal(sig)
+            except ProcessLookupError:
+                return
+            try:
+                self.proc.wait(wait)
+                return
+            except subprocess.TimeoutExpired:
+                continue
+
+
+def start_watchdog(log_path: str, env: Optional[dict] = None) -> WatchdogProcess:
+    """Start ``gozone watchdog`` in a session of its own (so that it outlives a SIGKILL of the
+    run, even one sent to the run's whole process group), its output appended to
+    ``log_path``."""
+    try:
+        log = open(log_path, "ab")
+    except OSError as exc:
+        raise UsageError(f"{log_path}: cannot write the watchdog's log: "
+                         f"{exc.strerror or exc}") from None
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "cli", "watchdog"],
+                                stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                env=dict(os.environ if env is None else env),
+                                start_new_session=True, close_fds=True)
+    finally:
+        log.close()
+    return WatchdogProcess(proc, log_path)

@@ -1,0 +1,73 @@
+"""What several command families load the same way: the mission and its plan, the validated
+net, the bathymetry and the Folaga's parameters."""
+
+from __future__ import annotations
+
+from .common import UsageError
+
+__all__ = ["plan_and_mission", "validated_net", "load_bathymetry", "folaga_params"]
+
+
+def plan_and_mission(args, out):
+    """Load the mission and plan the query; (mission, plan), or None after a no-route answer.
+
+    A plan longer than ``args.max_steps`` raises LimitExceeded (exit 3)."""
+    from reasoning import NoRoute
+    from reasoning.cache import open_reasoner
+    from reasoning.limits import DEFAULT_MAX_STEPS
+
+    with open_reasoner(args.mission) as reasoner:  # large missions: the compiled cache
+        mission = reasoner.mission
+        try:
+            return mission, reasoner.query(args.query,
+                                           max_steps=getattr(args, "max_steps",
+                                                             DEFAULT_MAX_STEPS))
+        except NoRoute as exc:
+            if args.json:
+                out.json(exc.to_dict())
+            else:
+                out.text(exc.reason)
+            return None
+
+
+def validated_net(args, out):
+    """Mission, plan, validated net; None (after printing why) for no route or defects."""
+    from petri.mission_net import build_mission_net
+    from petri.validate import validate_mission
+
+    found = plan_and_mission(args, out)
+    if found is None:
+        return None
+    mission, plan = found
+    net = build_mission_net(plan, mission)
+    report = validate_mission(net)
+    if report.status != "ok":
+        if args.json:
+            out.json({"status": "refused", "reason": "the mission net has defects",
+                      "validation": report.to_dict()})
+        else:
+            out.text("refusing to run a mission net with defects:")
+            out.text(report.text())
+        return None
+    return mission, plan, net
+
+
+def load_bathymetry(args, mission):
+    from bathymetry import Bathymetry
+
+    path = args.bathymetry or mission.bathymetry
+    if path is None:
+        raise UsageError("no bathymetry: give --bathymetry F, or `bathymetry: FILE` in the "
+                         "mission")
+    return Bathymetry.load(path, origin=mission.origin, kriging=getattr(args, "kriging", None))
+
+
+def folaga_params(args):
+    """``--params F``: the Folaga parameters it holds (None without it)."""
+    path = getattr(args, "params", None)
+    if path is None:
+        return None
+    if args.model != "folaga":
+        raise UsageError("--params is for --model folaga")
+    from vehicles.folaga_model import load_params
+    return load_params(path)

@@ -1,0 +1,89 @@
+"""The ``gozone`` parser and entry point: each family of commands registers itself.
+
+The families (:mod:`cli.mission`, :mod:`cli.flight`, :mod:`cli.survey`, :mod:`cli.campaign`)
+share :mod:`cli.common` and never import this module.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import Callable, Optional, Sequence
+
+from . import campaign, flight, mission, survey
+from .common import (EXIT_INTERNAL, EXIT_LIMIT, EXIT_OK, EXIT_USAGE, Output, Parser, UsageError,
+                     print_error, program_version)
+
+__all__ = ["main", "build_parser"]
+
+
+def build_parser():
+    p = Parser(prog="gozone", description="Go-Zone: mission reasoning and supervision for "
+               "AUVs that navigate by stable cycles.")
+    p.add_argument("--version", action="version", version=f"gozone {program_version()}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    for family in (mission, flight, survey, campaign):
+        family.register(sub)
+    return p
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run the command line; returns the exit code (the console script exits with it)."""
+    from reasoning.errors import GozoneError, LimitExceeded
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    out = Output(sys.stdout)
+    wants_json = "--json" in argv
+    try:
+        args = build_parser().parse_args(argv)
+        run: Optional[Callable] = getattr(args, "run", None)
+        if run is None:
+            raise UsageError("a command is needed: check, compile, query, net, validate, "
+                             "simulate, run, replay, discover, certify, campaign, identify "
+                             "or watchdog (see 'gozone --help')")
+        code = run(args, out)
+    except UsageError as exc:
+        code = print_error(out, wants_json, str(exc), EXIT_USAGE)
+    except LimitExceeded as exc:  # a plan longer than --max-steps
+        code = print_error(out, wants_json, str(exc), EXIT_LIMIT)
+    except GozoneError as exc:
+        code = print_error(out, wants_json, str(exc), EXIT_USAGE)
+    except ValueError as exc:  # the lower layers' input errors: bathymetry, journal
+        if type(exc).__name__ not in ("BathymetryError", "JournalError", "BagError",
+                                      "FaultError", "ParamsError", "IdentificationError",
+                                      "UnrunnableNet", "MissionNetError"):
+            if os.environ.get("GOZONE_DEBUG"):
+                raise
+            code = print_error(out, wants_json, f"internal error: ValueError: {exc} "
+                          "(GOZONE_DEBUG=1 shows the traceback)", EXIT_INTERNAL)
+        else:
+            code = print_error(out, wants_json, str(exc), EXIT_USAGE)
+    except KeyboardInterrupt:
+        sys.stderr.write("gozone: interrupted\n")
+        code = 130
+    except BrokenPipeError:  # `gozone compile m.yaml | head`
+        try:
+            sys.stdout = open(os.devnull, "w")
+        except OSError:  # pragma: no cover
+            pass
+        code = EXIT_OK
+    except SystemExit as exc:  # --help and --version
+        code = exc.code if isinstance(exc.code, int) else EXIT_OK
+    except Exception as exc:  # a bug: still one line, unless debugging
+        if os.environ.get("GOZONE_DEBUG"):
+            raise
+        code = print_error(out, wants_json, f"internal error: {type(exc).__name__}: {exc} "
+                      "(GOZONE_DEBUG=1 shows the traceback)", EXIT_INTERNAL)
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        pass
+    return code
+
+
+def console() -> None:  # pragma: no cover - entry point wrapper
+    sys.exit(main())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    console()
