@@ -66,7 +66,7 @@ def register(sub) -> None:
                    metavar="A:B", help="probability of a spike reading")
     c.add_argument("--current-speed", type=_range_type("--current-speed"), default=(0.0, 0.0),
                    metavar="A:B", help="current speed, m/s")
-    c.add_argument("--current-dir", type=_range_type("--current-dir", hi=360.0),
+    c.add_argument("--current-dir", type=_range_type("--current-dir", lo=-360.0, hi=360.0),
                    default=(0.0, 360.0), metavar="A:B",
                    help="direction the current flows to, degrees (default 0:360)")
     c.add_argument("--offset", type=_range_type("--offset"), default=(0.0, 0.0), metavar="A:B",

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 
 __all__ = ["EXIT_OK", "EXIT_NEGATIVE", "EXIT_USAGE", "EXIT_LIMIT", "EXIT_INTERNAL", "UsageError",
@@ -29,6 +30,17 @@ class UsageError(Exception):
 
 
 class Parser(argparse.ArgumentParser):
+    """argparse, with one-line errors and values that start with a minus sign.
+
+    argparse takes ``-0.05,0`` or ``-3:2`` for an option because only plain numbers (``-3``,
+    ``-0.5``) pass its negative-number test; here anything that starts with ``-`` and a digit
+    (or ``-.`` and a digit) is a value. No gozone option is spelt that way.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
+
     def error(self, message: str):  # one line, no usage dump
         raise UsageError(f"{message} (see '{self.prog} --help')")
 

@@ -1,0 +1,88 @@
+"""What a new user meets first: negative values, help pages, typos, pipes, output paths checked
+before the work, journals that are never overwritten (issue 14, items 7, 9, 10, 11, 16)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from cli.common import UsageError
+from cli.main import build_parser, main
+
+ROOT = Path(__file__).resolve().parent.parent
+TY_COLO = ROOT / "examples" / "ty_colo.yaml"
+
+
+def gozone(*args, cwd=None, timeout=120):
+    """Run the CLI in a child process; returns (exit code, stdout, stderr)."""
+    env = dict(os.environ)
+    env.pop("GOZONE_DEBUG", None)
+    p = subprocess.run([sys.executable, "-m", "cli", *map(str, args)],
+                       capture_output=True, text=True, cwd=cwd, env=env, timeout=timeout)
+    return p.returncode, p.stdout, p.stderr
+
+
+def one_error_line(stderr: str, *fragments: str) -> str:
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, stderr
+    assert lines[0].startswith("gozone: error: "), stderr
+    for f in fragments:
+        assert f in lines[0], (f, stderr)
+    return lines[0]
+
+
+def parse(*argv):
+    return build_parser().parse_args([str(a) for a in argv])
+
+
+# --- item 7: values that start with a minus sign ---------------------------------------------
+@pytest.mark.parametrize("command", ["simulate", "run"])
+def test_negative_vectors_are_values(command):
+    extra = ["--vehicle", "sim"] if command == "run" else []
+    args = parse(command, TY_COLO, "reach c2", *extra, "--current", "-0.05,0",
+                 "--offset", "-3,2")
+    assert args.current == (-0.05, 0.0) and args.offset == (-3.0, 2.0)
+    args = parse(command, TY_COLO, "reach c2", *extra, "--current=-.5,-1", "--offset", "-3,-2")
+    assert args.current == (-0.5, -1.0) and args.offset == (-3.0, -2.0)
+
+
+def test_negative_campaign_ranges_are_values():
+    args = parse("campaign", TY_COLO, "reach c2", "--runs", "3", "--current-dir", "-90:90")
+    assert args.current_dir == (-90.0, 90.0)
+    # a distance cannot be negative: said about the value, not "expected one argument"
+    with pytest.raises(UsageError) as info:
+        parse("campaign", TY_COLO, "reach c2", "--runs", "3", "--offset", "-3:2")
+    assert "expected one argument" not in str(info.value)
+    assert "-3:2" in str(info.value)
+
+
+def test_negative_seed_and_fault_still_parse():
+    args = parse("simulate", TY_COLO, "reach c2", "--seed", "-4", "--fault", "clock@10:-5")
+    assert args.seed == -4 and len(args.fault) == 1
+
+
+def test_an_unknown_option_is_still_an_option():
+    with pytest.raises(UsageError) as info:
+        parse("simulate", TY_COLO, "reach c2", "--curent", "1,0")
+    assert "--curent" in str(info.value)
+
+
+def test_negative_current_flies_as_written():
+    """The whole command: the current pushes the vehicle west, so arrivals move west."""
+    code, out, err = gozone("simulate", TY_COLO, "reach c2", "--json", "--noise", "0")
+    assert code == 0, err
+    calm = json.loads(out)
+    code, out, err = gozone("simulate", TY_COLO, "reach c2", "--json", "--noise", "0",
+                            "--current", "-0.05,0")
+    assert code in (0, 1), err
+    west = json.loads(out)
+    assert west["status"] in ("done", "aborted")
+    first = next(iter(calm["arrivals"]))
+    assert west["arrivals"][first][0]["east"] < calm["arrivals"][first][0]["east"]
