@@ -14,13 +14,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import re
 import sys
 
 __all__ = ["EXIT_OK", "EXIT_NEGATIVE", "EXIT_USAGE", "EXIT_LIMIT", "EXIT_INTERNAL", "UsageError",
            "Parser", "Output", "print_error", "program_version", "pair", "fraction",
            "non_negative", "positive", "positive_int", "memory_size", "fault_spec",
-           "max_steps_option", "add_executor_options", "write_file"]
+           "max_steps_option", "add_executor_options", "write_file", "silence_stdout"]
 
 EXIT_OK, EXIT_NEGATIVE, EXIT_USAGE, EXIT_LIMIT, EXIT_INTERNAL = 0, 1, 2, 3, 4
 
@@ -149,23 +150,51 @@ def write_file(path: str, data, what: str) -> None:
 
 
 class Output:
-    """Where a command writes: text for people, or one JSON document."""
+    """Where a command writes: text for people, or one JSON document.
+
+    A reader that goes away (``gozone simulate ... | head -1``) is not the command's failure:
+    the rest of the output is dropped and the command still returns its own exit code.
+    """
 
     def __init__(self, stream):
         self.stream = stream
         self.json_done = False
+        self.reader_gone = False
+
+    def _write(self, text: str) -> None:
+        if self.reader_gone:
+            return
+        try:
+            self.stream.write(text)
+        except BrokenPipeError:
+            self.reader_gone = True
+            silence_stdout(self.stream)
 
     def text(self, line: str) -> None:
-        self.stream.write(line + "\n")
+        self._write(line + "\n")
 
     def raw(self, text: str) -> None:
-        self.stream.write(text)
+        self._write(text)
 
     def json(self, doc) -> None:
         if self.json_done:  # pragma: no cover - a command bug
             raise RuntimeError("a second JSON document")
         self.json_done = True
-        self.stream.write(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+        self._write(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+
+
+def silence_stdout(stream=None) -> None:
+    """After a broken pipe: point standard output at /dev/null, so that neither later writes
+    nor the interpreter's last flush fail (Python would print "Exception ignored" and exit
+    120)."""
+    stream = sys.stdout if stream is None else stream
+    try:
+        fd = stream.fileno()
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, fd)
+        os.close(null)
+    except (OSError, ValueError, AttributeError):  # not a real file: nothing will flush it
+        pass
 
 
 def print_error(out: Output, wants_json: bool, message: str, code: int) -> int:

@@ -12,7 +12,7 @@ from typing import Callable, Optional, Sequence
 
 from . import campaign, flight, mission, survey
 from .common import (EXIT_INTERNAL, EXIT_LIMIT, EXIT_OK, EXIT_USAGE, Output, Parser, UsageError,
-                     print_error, program_version)
+                     print_error, program_version, silence_stdout)
 
 __all__ = ["main", "build_parser"]
 
@@ -61,12 +61,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("gozone: interrupted\n")
         code = 130
-    except BrokenPipeError:  # `gozone compile m.yaml | head`
-        try:
-            sys.stdout = open(os.devnull, "w")
-        except OSError:  # pragma: no cover
-            pass
-        code = EXIT_OK
     except SystemExit as exc:  # --help and --version
         code = exc.code if isinstance(exc.code, int) else EXIT_OK
     except Exception as exc:  # a bug: still one line, unless debugging
@@ -76,8 +70,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                       "(GOZONE_DEBUG=1 shows the traceback)", EXIT_INTERNAL)
     try:
         sys.stdout.flush()
-    except BrokenPipeError:
-        pass
+    except BrokenPipeError:  # `gozone simulate ... | head -1`: the code stays the command's
+        silence_stdout()
     return code
 
 

@@ -86,3 +86,32 @@ def test_negative_current_flies_as_written():
     assert west["status"] in ("done", "aborted")
     first = next(iter(calm["arrivals"]))
     assert west["arrivals"][first][0]["east"] < calm["arrivals"][first][0]["east"]
+
+
+# --- item 11: a reader that goes away does not change the exit code ---------------------------
+def _closed_pipe_run(*args):
+    """Run the CLI with its stdout a real pipe whose reader is already gone."""
+    env = dict(os.environ)
+    env.pop("GOZONE_DEBUG", None)
+    p = subprocess.Popen([sys.executable, "-m", "cli", *map(str, args)], env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.close()  # before the command writes anything: its first write breaks the pipe
+    err = p.stderr.read().decode()
+    return p.wait(timeout=120), err
+
+
+def test_broken_pipe_keeps_an_aborted_missions_exit_code():
+    code, err = _closed_pipe_run("simulate", TY_COLO, "reach c2", "--fault", "echosounder@20")
+    assert code == 1, err
+    assert "Traceback" not in err and "Exception ignored" not in err
+
+
+def test_broken_pipe_keeps_a_successful_exit_code_and_head_sees_the_first_line():
+    code, err = _closed_pipe_run("compile", TY_COLO)
+    assert code == 0, err
+    assert err == ""
+    p = subprocess.run(["bash", "-c", f"{sys.executable} -m cli simulate {TY_COLO} 'reach c2' "
+                        "--fault echosounder@20 | head -1; echo \"${PIPESTATUS[0]}\""],
+                       capture_output=True, text=True, timeout=120)
+    first, status = p.stdout.strip().splitlines()
+    assert first.startswith("aborted after") and status == "1", p.stdout + p.stderr
