@@ -21,7 +21,8 @@ import sys
 __all__ = ["EXIT_OK", "EXIT_NEGATIVE", "EXIT_USAGE", "EXIT_LIMIT", "EXIT_INTERNAL", "UsageError",
            "Parser", "Output", "print_error", "program_version", "pair", "fraction",
            "non_negative", "positive", "positive_int", "memory_size", "fault_spec",
-           "max_steps_option", "add_executor_options", "write_file", "silence_stdout"]
+           "max_steps_option", "add_executor_options", "write_file", "silence_stdout", "DOT_DRAWN",
+           "check_outputs", "check_writable", "plot_formats"]
 
 EXIT_OK, EXIT_NEGATIVE, EXIT_USAGE, EXIT_LIMIT, EXIT_INTERNAL = 0, 1, 2, 3, 4
 
@@ -140,6 +141,89 @@ def add_executor_options(parser: argparse.ArgumentParser,
 
 
 # --- output ---------------------------------------------------------------------------------
+# Every option that names a file the command writes, and what it holds. They are checked
+# before the work starts (cli.main calls check_outputs): a simulation or a campaign must not
+# run for minutes and then fail on a folder that does not exist or a format nobody can write.
+OUTPUT_OPTIONS = {"output": ("-o", "the output"), "plot": ("--plot", "the plot"),
+                  "log": ("--log", "the log"), "pnml": ("--pnml", "the PNML"),
+                  "tina": ("--tina", "the TINA net"), "dot": ("--dot", "the drawing"),
+                  "journal": ("--journal", "the journal"), "mcap": ("--mcap", "the record")}
+DOT_TEXT = (".dot", ".gv")
+DOT_DRAWN = (".svg", ".pdf", ".png")
+
+
+def plot_formats() -> dict:
+    """The extensions matplotlib writes (``png``: "Portable Network Graphics", ...)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+    return dict(FigureCanvasBase.get_supported_filetypes())
+
+
+def check_writable(path: str, what: str) -> None:
+    """Raise UsageError unless ``path`` can be written: its folder exists and takes a new file,
+    and it is not itself a folder. Nothing is left behind."""
+    import tempfile
+
+    folder = os.path.dirname(os.path.abspath(path))
+    if os.path.isdir(path):
+        raise UsageError(f"{path}: cannot write {what}: it is a folder")
+    if not os.path.isdir(folder):
+        raise UsageError(f"{path}: cannot write {what}: no such folder {folder}")
+    try:  # a real attempt: os.access says yes to root on a read-only file system
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot write {what} in {folder}: "
+                         f"{exc.strerror or exc}") from None
+    if os.path.exists(path) and not os.access(path, os.W_OK):
+        raise UsageError(f"{path}: cannot write {what}: the file is read-only")
+
+
+def check_plot_format(path: str, option: str = "--plot") -> None:
+    ext = os.path.splitext(path)[1].lower().lstrip(".")
+    formats = plot_formats()
+    if ext not in formats:
+        said = f"'.{ext}'" if ext else "no extension"
+        others = ", ".join("." + e for e in sorted(formats) if e not in ("png", "pdf", "svg"))
+        raise UsageError(f"{path}: {option} draws the format its extension names, and {said} "
+                         f"is none: name it .png, .pdf or .svg (or {others})")
+
+
+def check_dot_format(path: str) -> None:
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in DOT_TEXT + DOT_DRAWN:
+        raise UsageError(f"{path}: --dot writes DOT text (.dot, .gv) or a drawing by Graphviz "
+                         f"(.svg, .pdf, .png), chosen by the extension; "
+                         f"{repr(ext) if ext else 'no extension'} is none of them")
+    if ext in DOT_DRAWN:
+        from petri.export import dot_available
+        if dot_available() is None:
+            raise UsageError(f"{path}: drawing {ext} needs Graphviz's dot program (apt-get "
+                             f"install graphviz), or name a .dot file")
+
+
+# Options of OUTPUT_OPTIONS' names that a command reads instead.
+INPUT_OPTIONS = {("validate", "pnml")}
+
+
+def check_outputs(args, parser) -> None:
+    """Refuse, before any work, every output option of ``args`` (parsed by ``parser``, the
+    command's own) that could not be written: a missing or read-only folder, a folder for a
+    file, a plot or drawing format the extension does not name (exit 2)."""
+    command = getattr(args, "command", None)
+    options = {a.dest for a in parser._actions if a.option_strings}
+    for attr, (_, what) in OUTPUT_OPTIONS.items():
+        path = getattr(args, attr, None)
+        if attr not in options or (command, attr) in INPUT_OPTIONS:
+            continue
+        if not isinstance(path, str) or not path or path == "-":
+            continue
+        check_writable(path, what)
+        if attr == "plot":
+            check_plot_format(path)
+        elif attr == "dot":
+            check_dot_format(path)
+
+
 def write_file(path: str, data, what: str) -> None:
     try:
         mode = "wb" if isinstance(data, bytes) else "w"

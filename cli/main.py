@@ -6,13 +6,14 @@ share :mod:`cli.common` and never import this module.
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 from typing import Callable, Optional, Sequence
 
 from . import campaign, flight, mission, survey
 from .common import (EXIT_INTERNAL, EXIT_LIMIT, EXIT_OK, EXIT_USAGE, Output, Parser, UsageError,
-                     print_error, program_version, silence_stdout)
+                     check_outputs, print_error, program_version, silence_stdout)
 
 __all__ = ["main", "build_parser"]
 
@@ -27,6 +28,14 @@ def build_parser():
     return p
 
 
+def _command_parser(parser, args):
+    """The subparser that parsed ``args`` (the top-level parser when there is none)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return action.choices.get(getattr(args, "command", None), parser)
+    return parser
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run the command line; returns the exit code (the console script exits with it)."""
     from reasoning.errors import GozoneError, LimitExceeded
@@ -35,12 +44,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     out = Output(sys.stdout)
     wants_json = "--json" in argv
     try:
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        args = parser.parse_args(argv)
         run: Optional[Callable] = getattr(args, "run", None)
         if run is None:
             raise UsageError("a command is needed: check, compile, query, net, validate, "
                              "simulate, run, replay, discover, certify, campaign, identify "
                              "or watchdog (see 'gozone --help')")
+        check_outputs(args, _command_parser(parser, args))
         code = run(args, out)
     except UsageError as exc:
         code = print_error(out, wants_json, str(exc), EXIT_USAGE)

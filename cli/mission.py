@@ -6,7 +6,9 @@ Each ``cmd_NAME(args, out)`` returns the exit code and may raise :class:`cli.com
 
 from __future__ import annotations
 
-from .common import (EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK, UsageError, max_steps_option,
+import os
+
+from .common import (DOT_DRAWN, EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK, UsageError, max_steps_option,
                      memory_size, positive_int, write_file)
 from .loading import plan_and_mission
 
@@ -40,7 +42,8 @@ def register(sub) -> None:
     c.add_argument("query", metavar="QUERY")
     c.add_argument("--pnml", metavar="F", help="write standard PNML (P/T net + gozone tool data)")
     c.add_argument("--tina", metavar="F", help="write TINA .net text with intervals")
-    c.add_argument("--dot", metavar="F", help="write Graphviz DOT (SVG when F ends in .svg)")
+    c.add_argument("--dot", metavar="F", help="write Graphviz DOT (F.dot, F.gv), or draw it with Graphviz "
+                        "(F.svg, F.pdf, F.png)")
     c.add_argument("--json", action="store_true", help="print the net JSON")
     max_steps_option(c)
     c.set_defaults(run=cmd_net)
@@ -126,7 +129,7 @@ def cmd_query(args, out) -> int:
 
 
 def cmd_net(args, out) -> int:
-    from petri.export import dot_text, render_svg, tina_text
+    from petri.export import dot_text, render_dot, tina_text
     from petri.mission_net import build_mission_net
     from petri.pnml import pnml_string
 
@@ -144,9 +147,10 @@ def cmd_net(args, out) -> int:
         written.append(args.tina)
     if args.dot:
         dot = dot_text(net)
-        if args.dot.lower().endswith(".svg"):
+        ext = os.path.splitext(args.dot)[1].lower()
+        if ext in DOT_DRAWN:  # the extension says what to write (checked before the work)
             try:
-                write_file(args.dot, render_svg(dot), "SVG")
+                write_file(args.dot, render_dot(dot, ext[1:]), ext[1:].upper())
             except RuntimeError as exc:
                 raise UsageError(str(exc)) from None
         else:

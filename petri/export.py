@@ -27,7 +27,8 @@ from reasoning.errors import GozoneError
 
 from .mission_net import MissionNet
 
-__all__ = ["tina_text", "tina_scale", "ExportError", "dot_text", "render_svg", "dot_available"]
+__all__ = ["tina_text", "tina_scale", "ExportError", "dot_text", "render_svg", "render_dot",
+           "dot_available"]
 
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_']*\Z")
 
@@ -190,7 +191,13 @@ def dot_available() -> Optional[str]:
 
 
 def render_svg(dot: str, timeout: float = 60.0) -> bytes:
-    """SVG from DOT text with the ``dot`` program.
+    """SVG from DOT text with the ``dot`` program (:func:`render_dot`)."""
+    return render_dot(dot, "svg", timeout)
+
+
+def render_dot(dot: str, fmt: str, timeout: float = 60.0) -> bytes:
+    """A drawing in Graphviz output format ``fmt`` (``svg``, ``pdf``, ``png``) from DOT text,
+    with the ``dot`` program.
 
     Raises
     ------
@@ -200,7 +207,7 @@ def render_svg(dot: str, timeout: float = 60.0) -> bytes:
     exe = dot_available()
     if exe is None:
         raise RuntimeError("Graphviz's dot program is not installed (apt-get install graphviz)")
-    p = subprocess.run([exe, "-Tsvg"], input=dot.encode("utf-8"), capture_output=True,
+    p = subprocess.run([exe, f"-T{fmt}"], input=dot.encode("utf-8"), capture_output=True,
                        timeout=timeout)
     if p.returncode != 0:
         raise RuntimeError(f"dot failed: {p.stderr.decode(errors='replace').strip()}")

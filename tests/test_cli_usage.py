@@ -115,3 +115,58 @@ def test_broken_pipe_keeps_a_successful_exit_code_and_head_sees_the_first_line()
                        capture_output=True, text=True, timeout=120)
     first, status = p.stdout.strip().splitlines()
     assert first.startswith("aborted after") and status == "1", p.stdout + p.stderr
+
+
+# --- item 10: every output is checked before the work ----------------------------------------
+# Each command's output options, pointed at an impossible place. The inputs are deliberately
+# absent where the parser allows: the error must be the output's, so it came before the work.
+ABSENT = "/nonexistent-gozone-folder"
+
+
+def _output_cases(tmp):
+    m, q = str(TY_COLO), "reach c2"
+    return [
+        (["compile", m, "-o", f"{ABSENT}/m.pl"], "no such folder"),
+        (["compile", m, "-o", str(tmp)], "it is a folder"),
+        (["net", m, q, "--pnml", f"{ABSENT}/n.pnml"], "no such folder"),
+        (["net", m, q, "--tina", f"{ABSENT}/n.net"], "no such folder"),
+        (["net", m, q, "--dot", f"{ABSENT}/n.dot"], "no such folder"),
+        (["net", m, q, "--dot", str(tmp / "n.txt")], "--dot"),
+        (["simulate", m, q, "--plot", str(tmp / "x.txt")], "'.txt'"),
+        (["simulate", m, q, "--plot", str(tmp / "noextension")], "no extension"),
+        (["simulate", m, q, "--plot", f"{ABSENT}/x.png"], "no such folder"),
+        (["simulate", m, q, "--log", f"{ABSENT}/x.csv"], "no such folder"),
+        (["run", m, q, "--vehicle", "sim", "--journal", f"{ABSENT}/j"], "no such folder"),
+        (["campaign", m, q, "--runs", "2", "--plot", str(tmp / "c.txt")], "'.txt'"),
+        (["campaign", m, q, "--runs", "2", "-o", f"{ABSENT}/r.csv"], "no such folder"),
+        (["discover", f"{ABSENT}/bathy.xyz", "-o", f"{ABSENT}/m.yaml"], "no such folder"),
+        (["discover", f"{ABSENT}/bathy.xyz", "--plot", str(tmp / "d.doc")], "'.doc'"),
+        (["certify", f"{ABSENT}/m.yaml", "-o", f"{ABSENT}/c.yaml"], "no such folder"),
+        (["identify", f"{ABSENT}/log.csv", "-o", f"{ABSENT}/p.yaml"], "no such folder"),
+    ]
+
+
+def test_every_output_option_is_checked_before_the_work(tmp_path, capsys):
+    for argv, fragment in _output_cases(tmp_path):
+        started = time.monotonic()
+        code = main(argv)
+        captured = capsys.readouterr()
+        assert code == 2, (argv, captured)
+        assert captured.out == "", (argv, captured.out)  # no report: the work never ran
+        line = one_error_line(captured.err, fragment)
+        assert "internal error" not in line, argv
+        assert time.monotonic() - started < 10, argv  # generous: no simulation, no campaign
+    assert sorted(os.listdir(tmp_path)) == []  # nothing left behind
+
+
+def test_net_dot_writes_what_the_extension_says(tmp_path):
+    from petri.export import dot_available
+    code, out, err = gozone("net", TY_COLO, "reach c2", "--dot", tmp_path / "n.gv")
+    assert code == 0, err
+    assert (tmp_path / "n.gv").read_text().lstrip().startswith("digraph")
+    if dot_available() is None:
+        pytest.skip("Graphviz's dot is not installed: drawings are refused, tested above")
+    for ext, magic in ((".pdf", b"%PDF"), (".png", b"\x89PNG"), (".svg", b"<")):
+        code, out, err = gozone("net", TY_COLO, "reach c2", "--dot", tmp_path / f"n{ext}")
+        assert code == 0, err
+        assert (tmp_path / f"n{ext}").read_bytes().lstrip()[:4].startswith(magic), ext
