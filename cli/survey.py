@@ -66,27 +66,39 @@ def register_discover(sub) -> None:
                         "divisor of 360 (default 45)")
     c.add_argument("--area", metavar="F", help="polygon to cover, GeoJSON or WKT, mission "
                    "metres (default: the whole navigable area)")
-    c.add_argument("--swath", type=positive, default=20.0, metavar="W",
-                   help="sensor swath, full width, metres (default 20)")
-    c.add_argument("--speed", type=positive, default=1.0, metavar="V",
-                   help="cruise speed, m/s (default 1.0)")
+    c.add_argument("--swath", type=positive, default=None, metavar="W",
+                   help="sensor swath, full width, metres (default: the survey's extent / 65, "
+                        "at least 2 grid cells: 20 m on a 1.3 km lake)")
+    c.add_argument("--mission", metavar="MISSION.yaml",
+                   help="a mission for this vehicle: its speed, safety.min_depth and "
+                        "safety.max_duration give the defaults of --speed, --min-depth and "
+                        "--max-lap (and the written mission's safety)")
+    c.add_argument("--speed", type=positive, default=None, metavar="V",
+                   help="cruise speed, m/s (default: the --mission's speed, else 1.0)")
+    c.add_argument("--max-lap", type=positive, default=None, metavar="S",
+                   help="drop cycles whose lap lasts longer, seconds at --speed (default: the "
+                        "--mission's safety.max_duration, else 4 times the survey box's "
+                        "perimeter at --speed: a lap of hours on an ocean survey)")
     c.add_argument("--max-cycles", type=positive_int, default=6, metavar="N",
                    help="cycles in the mission at most (default 6)")
-    c.add_argument("--min-side", type=non_negative, default=40.0, metavar="M",
-                   help="drop cycles with a side shorter than this, metres (default 40)")
-    c.add_argument("--min-distance", type=non_negative, default=30.0, metavar="M",
+    c.add_argument("--min-side", type=non_negative, default=None, metavar="M",
+                   help="drop cycles with a side shorter than this, metres (default: 3%% of "
+                        "the survey's extent, at least 4 grid cells: 39 m on a 1.3 km lake)")
+    c.add_argument("--min-distance", type=non_negative, default=None, metavar="M",
                    help="drop cycles closer than this to a better one (Hausdorff distance "
-                        "of the tracks), metres (default 30)")
-    c.add_argument("--min-capture", type=non_negative, default=10.0, metavar="M",
-                   help="drop cycles whose capture radius is below this, metres (default 10)")
+                        "of the tracks), metres (default: 2.3%% of the extent, at least 3 "
+                        "cells)")
+    c.add_argument("--min-capture", type=non_negative, default=None, metavar="M",
+                   help="drop cycles whose capture radius is below this, metres (default: "
+                        "0.75%% of the extent, at least 2 cells)")
     c.add_argument("--min-angle", type=non_negative, default=20.0, metavar="DEG",
                    help="drop cycles with a leg meeting or leaving the isobath at a smaller "
                         "angle, degrees (default 20)")
     c.add_argument("--max-lap-factor", type=positive, default=0.9, metavar="K",
                    help="keep cycles whose lap factor is below this (default 0.9)")
-    c.add_argument("--min-depth", type=non_negative, default=0.5, metavar="M",
+    c.add_argument("--min-depth", type=non_negative, default=None, metavar="M",
                    help="shallowest water a leg may cross, the mission's safety.min_depth "
-                        "(default 0.5)")
+                        "(default: the --mission's, else 0.5)")
     c.add_argument("--smooth", type=non_negative, default=None, metavar="M",
                    help="model the bottom smoothed by a Gaussian of M metres to find the "
                         "cycles, which are then flown over the bottom as it is (default: two "
@@ -104,56 +116,91 @@ def register_discover(sub) -> None:
     c.set_defaults(run=cmd_discover)
 
 
-def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, swath=20.0,
-             speed=1.0, max_cycles=6, min_side=40.0, min_distance=30.0, max_lap_factor=0.9,
-             min_depth=0.5, min_capture=10.0, min_angle=20.0, smooth=None,
+def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, swath=None,
+             speed=1.0, max_lap=None, max_cycles=6, min_side=None, min_distance=None,
+             max_lap_factor=0.9, min_depth=0.5, min_capture=None, min_angle=20.0, smooth=None,
              map=map) -> dict:
     """The whole discovery on a loaded bathymetry; returns the pieces the command reports.
+
+    Lengths left None (``swath``, ``min_side``, ``min_distance``, ``min_capture``) and
+    ``max_lap`` (seconds) come from the survey's scale (:class:`discover.scale.SurveyScale`).
 
     Returns
     -------
     dict
         ``{"candidates": [Cycle], "cycles": [Cycle] (chosen, flown and joined),
         "transitions": [dict], "coverage": dict, "area": geometry, "dropped": [Cycle] (no
-        transition joins them), "rejected": [(Cycle, why)] (they did not fly), "grid":
-        Grid}``.
+        transition joins them), "rejected": [dict] (a record per cycle found and not kept,
+        see :func:`discover.search.rejection`), "failed": [(Cycle, why)] (they did not fly),
+        "grid": Grid, "scale": SurveyScale, "swath", "max_lap"}``.
     """
-    from discover.coverage import choose, covered_fraction, navigable_area
+    import numpy as np
+    import shapely
+
+    from discover.coverage import choose, covered_fraction, footprint, navigable_area
     from discover.lapmap import Grid
-    from discover.search import SearchOptions, capture_arcs, refine_on, search
+    from discover.scale import SurveyScale
+    from discover.search import SearchOptions, capture_arcs, refine_on, rejection, search
     from discover.transitions import connect
 
     grid = Grid(bathy)
+    scale = SurveyScale.of(grid)
+    swath = scale.swath if swath is None else float(swath)
+    max_lap = scale.max_lap(speed) if max_lap is None else float(max_lap)
     model = grid.smoothed(2.0 * grid.cell if smooth is None else smooth)
     options = SearchOptions(isobaths=list(isobaths), heading_lists=heading_lists,
                             lattice=lattice, min_depth=min_depth, max_lap_factor=max_lap_factor,
                             min_side=min_side, min_distance=min_distance,
-                            min_capture=min_capture, min_angle=min_angle)
-    candidates = search(model, options, map=map)
+                            min_capture=min_capture, min_angle=min_angle, speed=speed,
+                            max_lap=max_lap)
+    rejected: list = []
+    candidates = search(model, options, map=map, rejected=rejected)
     if model is not grid:  # zones where the legs settle on the bottom as it is
         refine_on(grid, candidates, min_depth)
     region = area if area is not None else navigable_area(grid, min_depth)
     # choose, then fly each chosen cycle in the project's simulator (supervisor, detector,
     # the Folaga's turns): a cycle the vehicle cannot keep (it drifts onto a shoal, its spread
     # does not shrink) is rejected and the choice made again without it
-    rejected: list = []
+    failed: list = []
     flown: dict = {}
     while True:
-        pool = [c for c in candidates if not any(c is r for r in rejected)]
+        pool = [c for c in candidates if not any(c is r for r, _ in failed)]
         chosen, coverage = choose(pool, region, swath, max_cycles=max_cycles)
         bad = []
         for c in chosen:
             key = id(c)
             if key not in flown:
-                flown[key] = flies(bathy, c, speed=speed, min_depth=min_depth)
+                flown[key] = flies(bathy, c, speed=speed, min_depth=min_depth, scale=scale)
             if flown[key] is not None:
                 bad.append(c)
         if not bad:
             break
-        rejected += bad
+        failed += [(c, flown[id(c)]) for c in bad]
+    for c, why in failed:
+        rejected.append(rejection(c, "flight", detail=why))
+    # the candidates not chosen: why not (the area they would add, or the count reached)
+    if chosen:
+        union = shapely.union_all([footprint(c, swath) for c in chosen])
+    else:
+        union = shapely.Polygon()
+    total = float(region.area) or 1.0
+    for c in pool:
+        if any(c is k for k in chosen):
+            continue
+        gain = footprint(c, swath).intersection(region).difference(union).area / total
+        if len(chosen) >= max_cycles:
+            rejected.append(rejection(c, "max_cycles", None, max_cycles,
+                                      f"--max-cycles {max_cycles} were chosen before it "
+                                      f"(it would add {100 * gain:.2g} % of the area)"))
+        else:
+            rejected.append(rejection(c, "coverage", gain, 0.002,
+                                      f"it adds {100 * gain:.2g} % of the area, at most 0.2 % "
+                                      f"and under a quarter of its own footprint "
+                                      f"({swath:g} m swath)"))
     for k, c in enumerate(chosen, start=1):
         c.id = f"c{k}"
-    transitions = connect(grid, chosen, speed=speed, min_depth=min_depth)
+    transitions = connect(grid, chosen, speed=speed, min_depth=min_depth,
+                          max_length=scale.transition_length, dt=scale.flight_step(speed))
     # keep the cycles joined to the first one: a mission whose cycles cannot all be reached
     # would not plan `survey all`
     joined = {chosen[0].id} if chosen else set()
@@ -167,6 +214,12 @@ def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, sw
     dropped = [c for c in chosen if c.id not in joined]
     kept = [c for c in chosen if c.id in joined]
     transitions = [t for t in transitions if t["from_cycle"] in joined]
+    for c in dropped:
+        near = min((float(np.hypot(*(np.asarray(c.bounces)[:, None, :]
+                                     - np.asarray(k.bounces)[None, :, :]).T).min())
+                    for k in kept), default=None)
+        rejected.append(rejection(c, "no_transition", near, scale.transition_length,
+                                  "no transition joins it to the other cycles"))
     if dropped:
         coverage = dict(coverage)
         coverage["fraction"] = covered_fraction(kept, region, swath)
@@ -174,65 +227,82 @@ def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, sw
     capture_arcs(model, kept, min_depth)
     return {"candidates": candidates, "cycles": kept, "transitions": transitions,
             "coverage": coverage, "area": region, "dropped": dropped, "grid": grid,
-            "rejected": [(c, flown.get(id(c))) for c in rejected]}
+            "rejected": rejected, "failed": failed, "scale": scale, "swath": swath,
+            "max_lap": max_lap}
 
 
 def flies(bathy, cycle, *, speed: float = 1.0, min_depth: float = 0.5, laps: int = 4,
-          seed: int = 0) -> "str | None":
+          seed: int = 0, scale=None) -> "str | None":
     """Fly ``cycle`` for ``laps`` laps in the project's simulator, from its first zone; None
     when it flies and settles, else why not.
 
     The run is what ``gozone simulate`` does (mission net, supervisor, isobath detector, the
-    kinematic Folaga with 2 cm of echosounder noise). It settles when the last lap's spread,
-    averaged over the zones, is at most 5 m (what the echosounder's noise keeps stirring on
-    gentle slopes) or 60 % of the first lap's.
+    kinematic Folaga with 2 cm of echosounder noise), with a time step of a twentieth of a
+    grid cell (0.1 s at least, :meth:`discover.scale.SurveyScale.flight_step`) so that a lap
+    of hours flies in seconds. It settles when the last lap's spread, averaged over the
+    zones, is at most the settled spread (5 m, or 2.5 cells on a coarser grid: what the
+    echosounder's noise keeps stirring on gentle slopes) or 60 % of the first lap's.
     """
+    from discover.lapmap import Grid
     from discover.mission_writer import mission_text
+    from discover.scale import SurveyScale
     from petri.mission_net import build_mission_net
     from reasoning import Reasoner, parse_mission
 
     from gozone_runtime.simulate import SimOptions, simulate
 
+    scale = scale or SurveyScale.of(Grid(bathy))
+    dt = scale.flight_step(speed)
+    settled_spread = scale.settled_spread
     original = cycle.id
     cycle.id = "c1"
     try:
         mission = parse_mission(mission_text([cycle], [], name="flight", speed=speed,
-                                             min_depth=min_depth), "<discover>")
+                                             min_depth=min_depth,
+                                             sensor_timeout=scale.sensor_timeout(speed)),
+                                "<discover>")
     finally:
         cycle.id = original
     with Reasoner(mission) as reasoner:
         plan = reasoner.query(f"loop c1 {laps} times")
     net = build_mission_net(plan, mission)
     z = mission.zones["c1_1"]
-    report = simulate(net, (z.east, z.north), bathy, SimOptions(seed=seed))
+    report = simulate(net, (z.east, z.north), bathy, SimOptions(seed=seed, dt=dt))
     if report.status != "done":
         cause = getattr(report, "cause", None)
+        where = f" after {report.sim_time:.0f} s, {report.laps.get('c1', 0)} of {laps} laps"
+        tr = report.trajectory.as_arrays() if report.trajectory is not None else None
+        if tr is not None and len(tr["east"]):
+            where += f", at ({float(tr['east'][-1]):.0f}, {float(tr['north'][-1]):.0f})"
         return f"the simulated vehicle did not finish: {report.status}" + \
-            (f" ({cause})" if cause else "")
+            (f" ({cause})" if cause else "") + where
     spreads = [report.spread.get(f"c1_{k + 1}", []) for k in range(len(cycle.bounces))]
     spreads = [s for s in spreads if len(s) >= 2]
     if spreads:
         first = sum(s[0] for s in spreads) / len(spreads)
         last = sum(s[-1] for s in spreads) / len(spreads)
-        if not (last <= 5.0 or last <= 0.6 * first):
+        if not (last <= settled_spread or last <= 0.6 * first):
             return f"its spread does not shrink ({first:.1f} m to {last:.1f} m, mean over " \
                    "the zones)"
     # the capture radius, checked in the same simulator: starts 0.8 r away on two sides
-    # must end where the run from the zone ends (within twice its own last spread, 6 m at
-    # least); if not, the radius is halved once, and the cycle rejected if that fails too
+    # must end where the run from the zone ends (within twice its own last spread, and at
+    # least 1.2 settled spreads); if not, the radius is halved once, and the cycle rejected
+    # if that fails too
     settled = {k: a[-1] for k, a in report.arrivals.items() if a}
     for attempt in range(2):
         r = 0.8 * cycle.capture_radius
         ok = True
         for angle in (45.0, 225.0):
             off = (r * math.sin(math.radians(angle)), r * math.cos(math.radians(angle)))
-            other = simulate(net, (z.east, z.north), bathy, SimOptions(seed=seed, offset=off))
+            other = simulate(net, (z.east, z.north), bathy,
+                             SimOptions(seed=seed, offset=off, dt=dt))
             if other.status != "done":
                 ok = False
                 break
             for k, a in other.arrivals.items():
                 if k in settled and a:
-                    tol = max(6.0, 2.0 * max(report.spread.get(k, [0.0])[-1:] or [0.0]))
+                    tol = max(1.2 * settled_spread,
+                              2.0 * max(report.spread.get(k, [0.0])[-1:] or [0.0]))
                     if math.hypot(a[-1]["east"] - settled[k]["east"],
                                   a[-1]["north"] - settled[k]["north"]) > tol:
                         ok = False
@@ -246,7 +316,6 @@ def flies(bathy, cycle, *, speed: float = 1.0, min_depth: float = 0.5, laps: int
                                         for v in cycle.capture_radii)
     return f"starts within its capture radius ({cycle.capture_radius:.1f} m) do not settle " \
         "on it in the simulator"
-    return None
 
 
 def cmd_discover(args, out) -> int:
@@ -259,6 +328,18 @@ def cmd_discover(args, out) -> int:
 
     if not os.path.exists(args.bathymetry):
         raise UsageError(f"{args.bathymetry}: no such file")
+    max_duration = None
+    if args.mission is not None:  # the vehicle's settings, where the options leave them
+        vehicle = load_mission(args.mission)
+        max_duration = vehicle.safety.max_duration
+        if args.speed is None:
+            args.speed = float(vehicle.speed)
+        if args.min_depth is None:
+            args.min_depth = float(vehicle.safety.min_depth)
+        if args.max_lap is None and max_duration is not None:
+            args.max_lap = float(max_duration)
+    args.speed = 1.0 if args.speed is None else args.speed
+    args.min_depth = 0.5 if args.min_depth is None else args.min_depth
     for d in args.isobath or ():
         if d < args.min_depth + _SAFETY_MARGIN:
             raise UsageError(f"isobath {d:g} m is not at least {_SAFETY_MARGIN:g} m deeper than "
@@ -291,7 +372,7 @@ def cmd_discover(args, out) -> int:
     def run(mapper):
         return discover(bathy, isobaths=isobaths, heading_lists=args.headings,
                         lattice=args.lattice, area=area, swath=args.swath, speed=args.speed,
-                        max_cycles=args.max_cycles, min_side=args.min_side,
+                        max_lap=args.max_lap, max_cycles=args.max_cycles, min_side=args.min_side,
                         min_distance=args.min_distance, max_lap_factor=args.max_lap_factor,
                         min_depth=args.min_depth, min_capture=args.min_capture,
                         min_angle=args.min_angle, smooth=args.smooth, map=mapper)
@@ -303,16 +384,18 @@ def cmd_discover(args, out) -> int:
     else:
         found = run(map)
     cycles, transitions, coverage = found["cycles"], found["transitions"], found["coverage"]
+    swath = found["swath"]
 
     written = None
     if args.output and cycles:
         text = mission_text(
             cycles, transitions, name=name, speed=args.speed, min_depth=args.min_depth,
+            max_duration=max_duration,
             bathymetry=relative_bathymetry(args.bathymetry, args.output),
             origin=getattr(bathy, "origin", None),
             comment=[f"{_HEADER[2:]} from {os.path.basename(args.bathymetry)}: "
                      f"isobaths {', '.join(f'{d:g}' for d in isobaths)} m, swath "
-                     f"{args.swath:g} m, {len(found['candidates'])} stable cycles found, "
+                     f"{swath:g} m, {len(found['candidates'])} stable cycles found, "
                      f"{len(cycles)} chosen.",
                      "Zones are bounce points; stability: is what discovery measured, not a "
                      "proof (see gozone certify)."])
@@ -330,7 +413,7 @@ def cmd_discover(args, out) -> int:
     if args.plot:
         from discover.plot import plot_discovery
         try:
-            plot_discovery(args.plot, bathy, found, isobaths, args.swath)
+            plot_discovery(args.plot, bathy, found, isobaths, swath)
         except OSError as exc:
             raise UsageError(f"{args.plot}: cannot write the plot: {exc.strerror or exc}") \
                 from None
@@ -342,8 +425,8 @@ def cmd_discover(args, out) -> int:
                "coverage": {k: (round(v, 6) if isinstance(v, float) else v)
                             for k, v in coverage.items()},
                "isobaths": list(isobaths), "candidates": len(found["candidates"]),
-               "rejected": [{"isobath": c.isobath, "headings": list(c.headings), "reason": why}
-                            for c, why in found.get("rejected", [])],
+               "rejected": found["rejected"],
+               "limits": _limits(found, args),
                "mission": written}
         if args.plot:
             doc["plot"] = args.plot
@@ -359,21 +442,68 @@ def _transition_dict(t: dict) -> dict:
             "miss": round(t["miss"], 2)}
 
 
+def _limits(found, args) -> dict:
+    """The filters' values this run used (metres, seconds), scaled or given."""
+    scale = found["scale"]
+
+    def pick(given, default):
+        return round(float(default if given is None else given), 3)
+
+    return {"cell": round(scale.cell, 3), "extent": round(scale.extent, 3),
+            "swath": pick(args.swath, found["swath"]),
+            "min_side": pick(args.min_side, scale.min_side),
+            "min_distance": pick(args.min_distance, scale.min_distance),
+            "min_capture": pick(args.min_capture, scale.min_capture),
+            "max_lap": pick(args.max_lap, found["max_lap"]), "speed": args.speed}
+
+
+def _reason_counts(rejected) -> str:
+    from discover.search import REASONS
+
+    counts: dict = {}
+    for r in rejected:
+        counts[r["reason"]] = counts.get(r["reason"], 0) + 1
+    return ", ".join(f"{n} {reason.replace('_', ' ')}" for reason, n in
+                     sorted(counts.items(), key=lambda kv: list(REASONS).index(kv[0])
+                            if kv[0] in REASONS else 99))
+
+
+def _rejected_line(r) -> str:
+    heads = ",".join(f"{h:g}" for h in r["headings"])
+    value = ""
+    if r["value"] is not None and r["limit"] is not None:
+        value = f" ({r['value']:.4g} against {r['limit']:.4g})"
+    return f"rejected a cycle on {r['isobath']:g} m, headings {heads}: {r['reason']}: " \
+        f"{r['detail']}{value}"
+
+
 def _print(out, args, found, isobaths, written) -> None:
     cycles = found["cycles"]
     cov = found["coverage"]
+    lim = _limits(found, args)
     out.text(f"{args.bathymetry}: isobaths {', '.join(f'{d:g}' for d in isobaths)} m: "
              f"{len(found['candidates'])} stable cycles found, {len(cycles)} chosen")
+    out.text(f"scale: cell {lim['cell']:g} m, extent {lim['extent']:g} m; min side "
+             f"{lim['min_side']:g} m, min distance {lim['min_distance']:g} m, min capture "
+             f"{lim['min_capture']:g} m, max lap {lim['max_lap']:g} s at {lim['speed']:g} m/s, "
+             f"swath {lim['swath']:g} m")
+    rejected = found["rejected"]
+    if rejected:
+        out.text(f"rejected: {_reason_counts(rejected)}")
+    # after the filters, the candidates' fates are worth a line each
+    late = [r for r in rejected if r["reason"] in ("flight", "coverage", "no_transition")]
     if not cycles:
         if found["candidates"]:
             out.text(f"none of the {len(found['candidates'])} stable cycles found could be "
-                     "used: none covers --area, or none flies in the simulator")
-            for c, why in found.get("rejected", []):
-                heads = ",".join(f"{h:g}" for h in c.headings)
-                out.text(f"rejected a cycle on {c.isobath:g} m, headings {heads}: {why}")
+                     "used:")
+            for r in late + [r for r in rejected if r["reason"] == "max_cycles"]:
+                out.text(_rejected_line(r))
+        elif rejected:
+            out.text("no stable cycle passed the filters: relax the one that rejected most "
+                     "(--json lists each cycle, its value and the limit)")
         else:
             out.text("no stable cycle found: try other isobaths (--isobath), heading lists "
-                     "(--headings, --lattice) or a smaller --min-side")
+                     "(--headings, --lattice)")
         return
     out.text("")
     out.text("cycle  isobath  headings            lap factor  capture m  perimeter m  lap s")
@@ -384,9 +514,9 @@ def _print(out, args, found, isobaths, written) -> None:
                  f"{c.capture_radius:>9.1f}  {c.perimeter:>11.0f}  {c.period(args.speed):>5.0f}")
     for c in found["dropped"]:
         out.text(f"dropped {c.id}: no transition joins it to the others")
-    for c, why in found.get("rejected", []):
-        heads = ",".join(f"{h:g}" for h in c.headings)
-        out.text(f"rejected a cycle on {c.isobath:g} m, headings {heads}: {why}")
+    for r in late:
+        if r["reason"] == "flight":
+            out.text(_rejected_line(r))
     out.text("")
     out.text(f"transitions: {len(found['transitions'])}")
     out.text(f"coverage: {100 * cov['fraction']:.1f}% of {cov['area'] / 1e4:.2f} ha "

@@ -7,7 +7,9 @@ module                 what
 ``cycles``             fixed points of the lap map, lap factor, capture radius and arcs
 ``bruteforce``         the report's brute force (binarised map, lines by multiplication): the
                        reference the lap map is tested and benchmarked against
-``search``             heading lists on a lattice, several isobaths, the report's filters
+``scale``              the survey's cell and extent, and every default length they give
+``search``             heading lists on a lattice, several isobaths, the report's filters,
+                       a record of each cycle a filter drops
 ``coverage``           footprints, greedy + swap set cover, the covered fraction
 ``transitions``        open-loop legs into the next cycle's capture region (shooting in the
                        kinematic simulator)

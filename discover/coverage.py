@@ -3,7 +3,8 @@
 A cycle's *footprint* is its track buffered by half the sensor's swath (``swath / 2`` each
 side): what the vehicle sees flying it. :func:`choose` picks cycles to cover an area: greedily
 the cycle that adds the most new covered area, until ``max_cycles`` are chosen or none adds
-more than ``min_gain`` of the area, then a swap pass replaces a chosen cycle by an unchosen one
+more than ``min_gain`` of the area nor a quarter of its own footprint (so that on a survey far
+wider than the swath, cycles over ground not yet seen are still chosen), then a swap pass replaces a chosen cycle by an unchosen one
 whenever that covers more (greedy alone is within 1 - 1/e of the best cover of that many
 cycles). The covered fraction is measured with shapely: area(union of footprints & area) /
 area(area).
@@ -143,7 +144,7 @@ def choose(cycles: Sequence, area, swath: float, *, max_cycles: Optional[int] = 
             g = fp.difference(covered).area
             if g > gain:
                 best, gain = k, g
-        if best is None or gain <= min_gain * total:
+        if best is None or (gain <= min_gain * total and gain <= 0.25 * prints[best].area):
             break
         chosen.append(best)
         covered = covered.union(prints[best])

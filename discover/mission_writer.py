@@ -57,7 +57,8 @@ def mission_text(cycles: Sequence, transitions: Sequence, *, name: str,
                  bathymetry: Optional[str] = None, speed: float = 1.0,
                  start: Optional[str] = None, hysteresis: float = 0.1, confirm: int = 3,
                  min_depth: float = 0.5, timeout_factor: float = 3.0,
-                 origin: Optional[tuple] = None, comment: Sequence[str] = ()) -> str:
+                 origin: Optional[tuple] = None, comment: Sequence[str] = (),
+                 max_duration: Optional[float] = None, sensor_timeout: float = 5.0) -> str:
     """The mission file's text.
 
     Parameters
@@ -74,6 +75,10 @@ def mission_text(cycles: Sequence, transitions: Sequence, *, name: str,
         The geographic origin of the metres (a geographic survey's).
     comment : sequence of str
         Header comment lines.
+    max_duration : float, optional
+        The mission's ``safety.max_duration``, seconds (None: no limit).
+    sensor_timeout : float
+        The mission's ``safety.sensor_timeout``, seconds.
     """
     name = re.sub(r"[^A-Za-z0-9_]", "_", name) or "discovered"
     if not name[0].isalpha():
@@ -88,8 +93,9 @@ def mission_text(cycles: Sequence, transitions: Sequence, *, name: str,
     lines.append(f"timeout_factor: {_num(timeout_factor)}")
     if bathymetry:
         lines.append(f"bathymetry: {_quote(bathymetry)}")
-    lines.append(f"safety: {{sensor_timeout: 5, min_depth: {_num(min_depth)}, "
-                 f"max_duration: null}}")
+    limit = "null" if max_duration is None else _num(max_duration)
+    lines.append(f"safety: {{sensor_timeout: {_num(sensor_timeout)}, min_depth: {_num(min_depth)}, "
+                 f"max_duration: {limit}}}")
     lines.append("zones:")
     for c in cycles:
         for k, (e, n) in enumerate(c.bounces):

@@ -11,6 +11,10 @@ the report's task 5 does:
 3. at most the ``max_cycles`` largest (by enclosed area) are kept (the coverage choice of
    :mod:`discover.coverage` picks among them instead when an area is to be covered).
 
+Every default length comes from the survey's scale (:class:`discover.scale.SurveyScale`: the
+grid's cell and the survey's extent) unless given in metres, so that a shape scaled up finds
+the same cycles; a lap longer than ``max_lap`` seconds at ``speed`` is dropped too.
+
 Cycles with a grazing crossing (a leg meeting or leaving the isobath at less than
 ``min_angle`` degrees: there a small heading or depth error moves the bounce far) and cycles
 whose capture radius is below ``min_capture`` (a cycle sitting on a corner of the map,
@@ -23,6 +27,10 @@ along the same line, every start a cycle of its own), and lists whose headings a
 a half-plane (the legs could never close). Rotations of one list give the same cycles, so only
 the rotation that starts with its smallest heading is searched.
 
+What each filter drops is told: :func:`search` appends to its ``rejected`` list one record
+per dropped cycle, ``{"isobath", "headings", "reason", "value", "limit", "detail"}`` (see
+:func:`rejection`).
+
 The work is a list of independent tasks (one per isobath and first heading) handed to a
 ``map`` callable: the builtin :func:`map` by default, or a Dask executor's ``map`` (see
 ``gozone discover --workers``).
@@ -32,6 +40,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import math
 import itertools
 from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
@@ -40,9 +49,34 @@ import numpy as np
 
 from .cycles import Cycle, capture_arcs_of, fixed_points, measure_capture, refine
 from .lapmap import Grid, Isobath
+from .scale import SurveyScale
 
 __all__ = ["SearchOptions", "heading_lists", "why_excluded", "search", "filter_cycles",
-           "default_isobaths", "capture_arcs", "refine_on"]
+           "default_isobaths", "capture_arcs", "refine_on", "rejection", "REASONS"]
+
+# why a stable cycle found was not kept, and the unit of its value and limit
+REASONS = {
+    "lap_factor": "its lap factor is not below --max-lap-factor",
+    "side": "a side is shorter than --min-side (m)",
+    "angle": "a leg grazes the isobath, below --min-angle (deg)",
+    "capture": "its capture radius is below --min-capture (m)",
+    "lap_time": "a lap lasts longer than --max-lap (s)",
+    "near_better": "it is within --min-distance of a better cycle (m, Hausdorff)",
+    "coverage": "it adds too little of --area (fraction of the area)",
+    "max_cycles": "--max-cycles were chosen before it",
+    "flight": "the simulated vehicle does not keep it",
+    "no_transition": "no transition joins it to the other cycles (m, the nearest zone)",
+}
+
+
+def rejection(cycle, reason: str, value=None, limit=None, detail: str = "") -> dict:
+    """One record of a cycle dropped, as ``discover --json`` prints it in ``rejected``."""
+    def num(v):
+        return None if v is None else round(float(v), 6)
+
+    return {"isobath": float(cycle.isobath), "headings": [float(h) for h in cycle.headings],
+            "reason": reason, "value": num(value), "limit": num(limit),
+            "detail": detail or REASONS.get(reason, reason)}
 
 
 @dataclass
@@ -63,11 +97,18 @@ class SearchOptions:
     spacing : float, optional
         Metres of isobath between starts (default: the grid's cell).
     max_lap_factor : float
-    min_side, min_distance, min_capture : float
+    min_side, min_distance, min_capture : float, optional
+        Metres; None: from the survey's scale (:class:`discover.scale.SurveyScale`).
     min_angle : float
         Degrees: cycles with a leg meeting or leaving the isobath at a smaller angle (a
         grazing crossing) are dropped.
     max_cycles : int, optional
+    speed : float
+        The vehicle's speed, m/s (for ``max_lap``).
+    max_lap : float, optional
+        Seconds: cycles whose lap (straight legs) lasts longer are dropped; None: no limit.
+    max_capture : float, optional
+        Metres: the largest capture radius measured; None: from the survey's scale.
     """
 
     isobaths: Sequence[float] = ()
@@ -77,11 +118,26 @@ class SearchOptions:
     min_depth: float = 0.5
     spacing: Optional[float] = None
     max_lap_factor: float = 0.9
-    min_side: float = 20.0
-    min_distance: float = 20.0
+    min_side: Optional[float] = None
+    min_distance: Optional[float] = None
     min_capture: Optional[float] = None
     min_angle: float = 20.0
     max_cycles: Optional[int] = None
+    speed: float = 1.0
+    max_lap: Optional[float] = None
+    max_capture: Optional[float] = None
+
+    def scaled(self, scale: SurveyScale) -> "SearchOptions":
+        """A copy with every length not given taken from ``scale``."""
+        import dataclasses
+
+        return dataclasses.replace(
+            self,
+            min_side=scale.min_side if self.min_side is None else self.min_side,
+            min_distance=scale.min_distance if self.min_distance is None
+            else self.min_distance,
+            min_capture=scale.min_capture if self.min_capture is None else self.min_capture,
+            max_capture=scale.max_capture if self.max_capture is None else self.max_capture)
 
 
 def why_excluded(headings: Sequence[float]) -> Optional[str]:
@@ -175,24 +231,45 @@ def grid_token(grid: Grid) -> str:
     return h.hexdigest()
 
 
-def search_task(grid: Grid, token: str, options: SearchOptions, task) -> list:
-    """One task: the stable cycles of some heading lists on one isobath (capture measured)."""
+def search_task(grid: Grid, token: str, options: SearchOptions, task) -> tuple:
+    """One task: the stable cycles of some heading lists on one isobath (capture measured).
+
+    ``options`` has its lengths resolved (:meth:`SearchOptions.scaled`). Returns ``(kept,
+    rejected)``: the cycles that pass the per-cycle filters, and a :func:`rejection` record
+    for each one that does not.
+    """
     depth, lists = task
     iso = _isobath(grid, token, depth, options.min_depth)
-    min_capture = options.min_capture if options.min_capture is not None else 2.0 * grid.cell
-    found = []
+    found, rejected = [], []
     for hl in lists:
-        for c in fixed_points(iso, hl, spacing=options.spacing,
-                              max_lap_factor=options.max_lap_factor):
-            if float(c.sides.min()) < options.min_side or c.crossing_angle < options.min_angle:
+        for c in fixed_points(iso, hl, spacing=options.spacing, max_lap_factor=1.0):
+            if not c.lap_factor < options.max_lap_factor:
+                rejected.append(rejection(c, "lap_factor", c.lap_factor,
+                                          options.max_lap_factor))
                 continue
-            measure_capture(iso, c, arcs=False)
-            if c.capture_radius >= min_capture:
+            side = float(c.sides.min())
+            if side < options.min_side:
+                rejected.append(rejection(c, "side", side, options.min_side))
+                continue
+            if c.crossing_angle < options.min_angle:
+                rejected.append(rejection(c, "angle", c.crossing_angle, options.min_angle))
+                continue
+            if options.max_lap is not None and c.period(options.speed) > options.max_lap:
+                rejected.append(rejection(c, "lap_time", c.period(options.speed),
+                                          options.max_lap))
+                continue
+            measure_capture(iso, c, arcs=False, max_radius=min(0.5 * side,
+                                                               options.max_capture))
+            if c.capture_radius >= options.min_capture:
                 found.append(c)
-    return found
+            else:
+                rejected.append(rejection(c, "capture", c.capture_radius,
+                                          options.min_capture))
+    return found, rejected
 
 
-def search(bathymetry, options: SearchOptions, map: Callable = map) -> list:
+def search(bathymetry, options: SearchOptions, map: Callable = map,
+           rejected: Optional[list] = None) -> list:
     """Every stable cycle of ``bathymetry`` for ``options``, filtered (see the module).
 
     Parameters
@@ -202,6 +279,8 @@ def search(bathymetry, options: SearchOptions, map: Callable = map) -> list:
     map : callable
         ``map(fn, items)`` returning the results in order: the builtin, or a Dask
         executor's.
+    rejected : list, optional
+        Receives a :func:`rejection` record for every cycle a filter dropped.
 
     Returns
     -------
@@ -209,6 +288,7 @@ def search(bathymetry, options: SearchOptions, map: Callable = map) -> list:
         Best lap factor first, with ids ``c1``, ``c2``, ... in that order.
     """
     grid = bathymetry if isinstance(bathymetry, Grid) else Grid(bathymetry)
+    options = options.scaled(SurveyScale.of(grid))
     lists = options.heading_lists
     if lists is None:
         lists = heading_lists(options.lattice, options.sizes)
@@ -219,9 +299,12 @@ def search(bathymetry, options: SearchOptions, map: Callable = map) -> list:
         groups.setdefault(hl[0], []).append(hl)
     tasks = [(float(d), groups[h]) for d in options.isobaths for h in sorted(groups)]
     fn = functools.partial(search_task, grid, grid_token(grid), options)
-    cycles = [c for part in map(fn, tasks) for c in part]
+    parts = list(map(fn, tasks))
+    cycles = [c for kept, _ in parts for c in kept]
+    if rejected is not None:
+        rejected.extend(r for _, dropped in parts for r in dropped)
     cycles = filter_cycles(cycles, min_distance=options.min_distance,
-                           max_cycles=options.max_cycles)
+                           max_cycles=options.max_cycles, rejected=rejected)
     for k, c in enumerate(cycles, start=1):
         c.id = f"c{k}"
     return cycles
@@ -245,25 +328,36 @@ def refine_on(bathymetry, cycles: Sequence[Cycle], min_depth: float = 0.5) -> in
 
 
 def filter_cycles(cycles: Sequence[Cycle], *, min_side: float = 0.0, min_distance: float = 0.0,
-                  max_cycles: Optional[int] = None) -> list:
+                  max_cycles: Optional[int] = None, rejected: Optional[list] = None) -> list:
     """The report's filters: sides too short, cycles too close to a better one, the largest.
 
     Returns the kept cycles, best (smallest) lap factor first; with ``max_cycles``, the
-    largest by enclosed area among them, still in that order.
+    largest by enclosed area among them, still in that order. ``rejected`` receives a
+    :func:`rejection` record for each cycle dropped.
     """
+    def drop(c, *why):
+        if rejected is not None:
+            rejected.append(rejection(c, *why))
+
     import shapely
 
     kept: list = []
     tracks: list = []
     for c in sorted(cycles, key=lambda c: (c.lap_factor, -c.capture_radius)):
         if float(c.sides.min()) < min_side:
+            drop(c, "side", float(c.sides.min()), min_side)
             continue
         line = shapely.LineString(c.track)
-        if any(line.hausdorff_distance(t) < min_distance for t in tracks):
+        near = min((line.hausdorff_distance(t) for t in tracks), default=math.inf)
+        if near < min_distance:
+            drop(c, "near_better", near, min_distance)
             continue
         kept.append(c)
         tracks.append(line)
     if max_cycles is not None and len(kept) > max_cycles:
         big = sorted(kept, key=lambda c: -c.area)[:max_cycles]
+        for c in kept:
+            if not any(c is b for b in big):
+                drop(c, "max_cycles", None, max_cycles)
         kept = [c for c in kept if any(c is b for b in big)]
     return kept

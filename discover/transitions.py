@@ -46,7 +46,7 @@ def _fly(seabed, start, heading_in: float, heading: float, elapsed: float, speed
 
 def find_transition(grid, source: tuple, heading_in: float, target: tuple, radius: float, *,
                     speed: float = 1.0, min_depth: float = 0.5, fraction: float = 0.5,
-                    tries: int = 6) -> Optional[dict]:
+                    tries: int = 6, dt: float = 0.2) -> Optional[dict]:
     """An open-loop leg from ``source`` landing within ``fraction * radius`` of ``target``.
 
     Parameters
@@ -58,6 +58,8 @@ def find_transition(grid, source: tuple, heading_in: float, target: tuple, radiu
         The vehicle's heading on arrival at ``source``.
     radius : float
         The capture radius at ``target``, metres.
+    dt : float
+        The simulator's time step, seconds (coarser on a coarser survey).
 
     Returns
     -------
@@ -73,7 +75,7 @@ def find_transition(grid, source: tuple, heading_in: float, target: tuple, radiu
     elapsed = dist / speed
     best = None
     for _ in range(tries):
-        end, te, tn = _fly(seabed, source, heading_in, heading, elapsed, speed)
+        end, te, tn = _fly(seabed, source, heading_in, heading, elapsed, speed, dt)
         miss_e, miss_n = target[0] - end[0], target[1] - end[1]
         miss = math.hypot(miss_e, miss_n)
         if best is None or miss < best[0]:
@@ -105,8 +107,11 @@ class _Seabed:
 
 
 def connect(grid, cycles: Sequence, *, speed: float = 1.0, min_depth: float = 0.5,
-            max_length: float = 1000.0, candidates: int = 4) -> list:
+            max_length: float = 1000.0, candidates: int = 4, dt: float = 0.2) -> list:
     """Transitions joining ``cycles`` (both ways along a spanning tree), as mission dicts.
+
+    Pairs of cycles whose nearest zones are more than ``max_length`` metres apart are not
+    tried; ``dt`` is the simulator's time step (see :func:`find_transition`).
 
     Returns
     -------
@@ -139,9 +144,9 @@ def connect(grid, cycles: Sequence, *, speed: float = 1.0, min_depth: float = 0.
         there = back = None
         for ki, kj in order:
             if there is None:
-                there = _leg(grid, cycles[i], int(ki), cycles[j], int(kj), speed, min_depth)
+                there = _leg(grid, cycles[i], int(ki), cycles[j], int(kj), speed, min_depth, dt)
             if back is None:
-                back = _leg(grid, cycles[j], int(kj), cycles[i], int(ki), speed, min_depth)
+                back = _leg(grid, cycles[j], int(kj), cycles[i], int(ki), speed, min_depth, dt)
             if there and back:
                 break
         if there and back:
@@ -150,13 +155,14 @@ def connect(grid, cycles: Sequence, *, speed: float = 1.0, min_depth: float = 0.
     return out
 
 
-def _leg(grid, ca, ka: int, cb, kb: int, speed: float, min_depth: float) -> Optional[dict]:
+def _leg(grid, ca, ka: int, cb, kb: int, speed: float, min_depth: float,
+         dt: float = 0.2) -> Optional[dict]:
     a = tuple(np.asarray(ca.bounces)[ka])
     b = tuple(np.asarray(cb.bounces)[kb])
     heading_in = ca.headings[ka - 1]  # the leg arriving at zone ka
     radii = cb.capture_radii or (cb.capture_radius,) * len(cb.bounces)
     t = find_transition(grid, a, heading_in, b, float(radii[kb]), speed=speed,
-                        min_depth=min_depth)
+                        min_depth=min_depth, dt=dt)
     if t is None:
         return None
     t.update({"from": zone_id(ca.id, ka), "to": zone_id(cb.id, kb), "from_cycle": ca.id,

@@ -429,7 +429,39 @@ def test_discover_on_an_area_no_cycle_covers(survey_file, tmp_path):
     area = tmp_path / "far.wkt"
     area.write_text("POLYGON ((5000 5000, 5100 5000, 5100 5100, 5000 5100, 5000 5000))")
     code, out, err = _gozone("discover", survey_file, "--isobath", "3", "--area", area)
-    assert code == 1 and "none covers --area" in out
+    assert code == 1
+    found = int(out.split("stable cycles found")[0].rsplit(" ", 2)[-2])
+    assert found >= 1
+    # every candidate is named, with the area it would add: nothing
+    lines = [line for line in out.splitlines() if line.startswith("rejected a cycle")]
+    assert len(lines) == found and all(": coverage: it adds 0 % of the area" in line
+                                       for line in lines), out
+    code, out, err = _gozone("discover", survey_file, "--isobath", "3", "--area", area,
+                             "--json")
+    doc = json.loads(out)
+    late = [r for r in doc["rejected"] if r["reason"] == "coverage"]
+    assert len(late) == doc["candidates"] == found
+    assert all(r["value"] == 0 and r["limit"] > 0 for r in late)
+
+
+def test_every_rejected_cycle_says_which_filter_and_by_how_much(discovered):
+    """Each record breaks the limit it names, and every candidate not chosen has one."""
+    _, doc = discovered
+    rejected = doc["rejected"]
+    assert rejected
+    for r in rejected:
+        assert set(r) >= {"isobath", "headings", "reason", "value", "limit"}
+        v, lim = r["value"], r["limit"]
+        broken = {"lap_factor": lambda: v >= lim, "side": lambda: v < lim,
+                  "angle": lambda: v < lim, "capture": lambda: v < lim,
+                  "near_better": lambda: v < lim, "lap_time": lambda: v > lim,
+                  "coverage": lambda: v <= lim, "max_cycles": lambda: lim == 3,
+                  "flight": lambda: bool(r["detail"]),
+                  "no_transition": lambda: True}[r["reason"]]
+        assert broken(), r
+    late = [r for r in rejected if r["reason"] in ("coverage", "max_cycles", "flight",
+                                                   "no_transition")]
+    assert len(late) == doc["candidates"] - len(doc["cycles"])
 
 
 def test_a_transition_lands_inside_the_capture_radius_and_never_crosses_land():
