@@ -35,6 +35,7 @@ def register(sub) -> None:
     c.add_argument("--json", action="store_true", help="print the simulation report JSON")
     c.add_argument("--plot", metavar="F.png", help="draw the trajectory over the bathymetry")
     c.add_argument("--log", metavar="F.csv", help="write one CSV row per observation")
+    _view_options(c, "simulate")
     max_steps_option(c)
     c.set_defaults(run=cmd_simulate)
 
@@ -58,6 +59,7 @@ def register(sub) -> None:
                    help="folaga: do not start the watchdog node (gozone watchdog) that zeroes "
                         "the thrust when this run dies")
     _sim_options(c)
+    _view_options(c, "run")
     c.add_argument("--json", action="store_true", help="print the run report JSON")
     max_steps_option(c)
     c.set_defaults(run=cmd_run)
@@ -73,6 +75,7 @@ def register(sub) -> None:
                           ("observation", "/gozone/observation")):
         c.add_argument(f"--{name}-topic", default=default, metavar="TOPIC",
                        help=f"default {default}")
+    c.add_argument("--mcap", metavar="F.mcap", help="write the replay's MCAP log")
     c.add_argument("--json", action="store_true", help="print the replay report JSON")
     c.set_defaults(run=cmd_replay)
 
@@ -131,8 +134,27 @@ def _simulation(args, out, journal=None, resume=False, pace=None):
                          offset=args.offset, faults=tuple(args.fault),
                          params=folaga_params(args))
     z = mission.zones[plan.start]
-    report = simulate(net, (z.east, z.north), bathy, options, journal=journal, resume=resume,
-                      log_path=getattr(args, "log", None), pace=pace)
+    mcap = getattr(args, "mcap", None)
+    if mcap is None and journal is not None:  # run: always a log beside the journal
+        from gozone_runtime.view import mcap_beside
+        mcap = mcap_beside(journal, resume)
+    view = _open_view(args, out, mission, plan, net, bathy, mcap, options.seed,
+                      sim_options=options)
+    if view is not None and view.live is not None and pace is None:
+        pace = 1.0  # watched live: real time unless --realtime says otherwise
+    report = None
+    try:
+        report = simulate(net, (z.east, z.north), bathy, options, journal=journal,
+                          resume=resume, log_path=getattr(args, "log", None), pace=pace,
+                          telemetry=view)
+    except BaseException:
+        if view is not None:
+            _close_view(args, view, None)
+            _linger(args, view, ended=False)
+        raise
+    if view is not None:
+        _close_view(args, view, report)
+    report.mcap, report.view = mcap, view
     return mission, net, bathy, report
 
 
@@ -163,7 +185,7 @@ def _print_simulation(out, report, extra=()):
 def cmd_simulate(args, out) -> int:
     from gozone_runtime.plot import plot_simulation
 
-    found = _simulation(args, out)
+    found = _simulation(args, out, pace=args.realtime)
     if found is None:
         return EXIT_NEGATIVE
     mission, net, bathy, report = found
@@ -176,10 +198,16 @@ def cmd_simulate(args, out) -> int:
         extra.append(f"plot: {args.plot}")
     if args.log:
         extra.append(f"log: {args.log}")
+    if args.mcap:
+        extra.append(f"mcap: {args.mcap}")
     if args.json:
-        out.json(report.to_dict())
+        d = report.to_dict()
+        if args.mcap:
+            d["mcap"] = args.mcap
+        out.json(d)
     else:
         _print_simulation(out, report, extra)
+    _linger(args, report.view)
     return EXIT_OK if report.status == "done" else EXIT_NEGATIVE
 
 
@@ -191,16 +219,19 @@ def cmd_run(args, out) -> int:
         return _run_folaga(args, out, journal)
     if args.vehicle == "riptide":
         return _run_riptide(args, out, journal)
-    found = _simulation(args, out, journal=journal, resume=args.resume, pace=args.pace or None)
+    found = _simulation(args, out, journal=journal, resume=args.resume,
+                        pace=args.realtime or args.pace or None)
     if found is None:
         return EXIT_NEGATIVE
     report = found[3]
     if args.json:
         d = report.to_dict()
         d["journal"] = journal
+        d["mcap"] = report.mcap
         out.json(d)
     else:
-        _print_simulation(out, report, [f"journal: {journal}"])
+        _print_simulation(out, report, [f"journal: {journal}", f"mcap: {report.mcap}"])
+    _linger(args, report.view)
     return EXIT_OK if report.status == "done" else EXIT_NEGATIVE
 
 
@@ -410,10 +441,16 @@ def cmd_replay(args, out) -> int:
     found = validated_net(args, out)
     if found is None:
         return EXIT_NEGATIVE
-    _, _, net = found
+    mission, plan, net = found
     topics = {k: getattr(args, f"{k}_topic") for k in ("echosounder", "heading", "manual",
                                                         "state", "observation")}
-    report = replay(net, args.bag, topics=topics, tolerance=args.tolerance)
+    view = _open_view(args, out, mission, plan, net, None, args.mcap, None)
+    report = None
+    try:
+        report = replay(net, args.bag, topics=topics, tolerance=args.tolerance, telemetry=view)
+    finally:
+        if view is not None:
+            _close_view(args, view, report)
     if args.json:
         out.json(report.to_dict())
     else:
@@ -422,6 +459,8 @@ def cmd_replay(args, out) -> int:
                  + (f" ({report.cause})" if report.cause else ""))
         for f in report.fired:
             out.text(f"  {f['time']:10.2f}  {f['transition']}")
+        if report.cut:
+            out.text(f"the log was {report.cut}: replayed up to its last complete message")
         if report.recorded is None:
             out.text("the bag records no supervisor state to compare with")
         elif not report.differences:
@@ -555,3 +594,82 @@ def start_watchdog(log_path: str, env: Optional[dict] = None) -> WatchdogProcess
     finally:
         log.close()
     return WatchdogProcess(proc, log_path)
+
+
+# --- the view: MCAP log and live stream (DESIGN section 12) ---------------------------------
+def _view_options(c, command: str) -> None:
+    if command == "run":
+        c.add_argument("--mcap", metavar="F.mcap",
+                       help="the MCAP log (default: beside the journal, JOURNAL.mcap)")
+    else:
+        c.add_argument("--mcap", metavar="F.mcap", help="write the run's MCAP log")
+    c.add_argument("--live", type=live_address, metavar="[HOST:]PORT",
+                   help="serve the run live: Foxglove WebSocket on PORT, the ground station "
+                        "on PORT+1 (host 127.0.0.1 unless named)")
+    c.add_argument("--realtime", type=positive, metavar="X",
+                   help="sim: fly at X times real time (default: flat out; 1 with --live)")
+    c.add_argument("--linger", type=non_negative, default=30.0, metavar="S",
+                   help="--live: keep the station up S s after the end (default 30; Ctrl-C "
+                        "leaves earlier)")
+
+
+def _open_view(args, out, mission, plan, net, bathy, mcap, seed, sim_options=None):
+    """The run's telemetry with its MCAP log and live server; None when neither is asked."""
+    live = getattr(args, "live", None)
+    if mcap is None and live is None:
+        return None
+    from gozone_runtime.live import LiveError
+    from gozone_runtime.view import open_view
+
+    options = {k: v for k, v in sorted(vars(args).items()) if k not in ("run", "json")}
+    if sim_options is not None:
+        from gozone_runtime.simulate import sim_meta
+        options["simulation"] = sim_meta(sim_options, bathy)
+    try:
+        view = open_view(net, plan, mission, mission_path=args.mission, bathymetry=bathy,
+                         bathymetry_path=getattr(args, "bathymetry", None) or mission.bathymetry,
+                         mcap_path=mcap, live=live, seed=seed, options=options)
+    except LiveError as exc:
+        raise UsageError(str(exc)) from None
+    except OSError as exc:
+        raise UsageError(f"{mcap}: cannot write the MCAP log: {exc.strerror or exc}") from None
+    if view.live is not None:
+        print(view.live.banner(), file=sys.stderr if args.json else sys.stdout, flush=True)
+    return view
+
+
+def _close_view(args, view, report) -> None:
+    """End the view: the final report to the page, the log closed (the live servers stay up
+    until :func:`_linger`)."""
+    if report is None:
+        view.end("interrupted", "the run stopped before its end")
+    else:
+        view.end(report.status, report.cause, report.to_dict())
+
+
+def _linger(args, view, ended: bool = True) -> None:
+    """With --live: keep the station up ``--linger`` seconds after the end, for the operator
+    to read the final report and fetch the log; then stop the servers."""
+    if view is None or view.live is None:
+        return
+    try:
+        if ended and args.linger > 0:
+            print(f"live: the mission is over; the station stays up {args.linger:g} s "
+                  "(Ctrl-C leaves now)", file=sys.stderr if args.json else sys.stdout,
+                  flush=True)
+            time.sleep(args.linger)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        view.live.stop()
+
+
+def live_address(text: str):
+    """``--live [HOST:]PORT``."""
+    import argparse
+
+    from gozone_runtime.view import parse_live
+    try:
+        return parse_live(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

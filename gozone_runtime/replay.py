@@ -1,4 +1,11 @@
-"""Replay a recorded mission: what the supervisor decides on a ROS1 bag's sensor readings.
+"""Replay a recorded mission: what the supervisor decides on a ROS1 bag's or an MCAP log's
+sensor readings.
+
+An MCAP log that Go-Zone wrote (:mod:`gozone_runtime.mcaplog`) is replayed exactly: its
+``/gozone/observation`` messages are what the supervisor saw, an operator's abort is marked on
+the observation it fired at, and its firings (``/gozone/events``) are the record to compare
+with. A log cut short by a crash (no footer) is replayed up to its last complete message and
+the report says it was cut (:attr:`ReplayReport.cut`).
 
 The report recorded its Ty Colo experiment as rosbags "to replay the mission". :func:`replay`
 reads a ROS1 bag with the ``rosbags`` library (pure Python: no ROS needed) and runs the mission
@@ -46,7 +53,7 @@ from vehicles.protocol import Observation
 
 from .supervisor import Supervisor
 
-__all__ = ["replay", "ReplayReport", "BagError", "DEFAULT_TOPICS"]
+__all__ = ["replay", "replay_mcap", "is_mcap", "ReplayReport", "BagError", "DEFAULT_TOPICS"]
 
 DEFAULT_TOPICS = {"echosounder": "/sensor_echosounder", "heading": "/sensor_heading",
                   "manual": "/manual_control", "state": "/gozone/state",
@@ -68,9 +75,10 @@ class ReplayReport:
     start: Optional[float] = None
     end: Optional[float] = None
     cause: Optional[str] = None  # the supervisor's abort reason, when it aborted
+    cut: Optional[str] = None  # an MCAP log cut short: why reading stopped
 
     def to_dict(self) -> dict:
-        return {"status": self.status, "cause": self.cause,
+        return {"status": self.status, "cause": self.cause, "cut": self.cut,
                 "observations": self.observations, "start": self.start,
                 "end": self.end, "fired": self.fired, "commands": self.commands,
                 "recorded": self.recorded, "differences": self.differences}
@@ -119,8 +127,77 @@ def _no_readings(path, topics: dict, held: dict) -> BagError:
                     f"echosounder's topic with --echosounder-topic")
 
 
+def is_mcap(path) -> bool:
+    """Whether ``path`` starts with the MCAP magic."""
+    try:
+        with open(path, "rb") as f:
+            return f.read(8) == b"\x89MCAP0\r\n"
+    except OSError:
+        return False
+
+
+def replay_mcap(net: MissionNet, path, *, tolerance: float = 1.0,
+                telemetry=None) -> ReplayReport:
+    """Run ``net``'s supervisor on the observations of a Go-Zone MCAP log.
+
+    Raises
+    ------
+    BagError
+        When the file cannot be read, or holds no ``/gozone/observation`` message.
+    """
+    from .mcaplog import LogError, read_log
+
+    try:
+        log = read_log(path)
+    except LogError as exc:
+        raise BagError(str(exc)) from None
+    observations = log.topic("/gozone/observation")
+    if not observations:
+        held = ", ".join(f"{t} ({len(log.topic(t))} messages)" for t in log.schemas) or "none"
+        raise BagError(f"{path}: no /gozone/observation message to replay (channels: {held})"
+                       + (f"; the log was {log.cut}" if log.cut else ""))
+    meta = log.metadata.get("gozone", {})
+    try:
+        sensors = tuple(json.loads(meta["sensors"]))
+    except (KeyError, ValueError, TypeError):
+        sensors = ("echosounder", "compass") if any(o.get("heading") is not None
+                                                    for o in observations) else ("echosounder",)
+    sup = Supervisor(net, sensors=sensors)
+    if telemetry is not None:
+        telemetry.attach(sup)
+    recorded = [{"t": e.get("t"), "transition": e.get("transition"), "step": e.get("step")}
+                for e in log.topic("/gozone/events") if e.get("kind") == "fire"]
+    commands, last_cmd, n = [], None, 0
+    for o in observations:
+        if sup.finished:
+            break
+        t = o.get("t")
+        obs = Observation(math.nan if t is None else float(t), o.get("depth"),
+                          o.get("heading"), bool(o.get("manual")))
+        if o.get("abort_request"):
+            sup.request_abort(o["abort_request"], "the operator's abort, as recorded")
+        cmd = sup.step(obs)
+        n += 1
+        if telemetry is not None:
+            telemetry.observe(obs, cmd, sup, None)
+        now = (cmd.heading, cmd.speed, cmd.done, cmd.abort)
+        if now != last_cmd:
+            commands.append({"time": t, "heading": cmd.heading, "speed": cmd.speed,
+                             "done": cmd.done, "abort": cmd.abort})
+            last_cmd = now
+    status = "done" if sup.done else ("aborted" if sup.aborted else "unfinished")
+    fired = [{"time": f["t"], "transition": f["transition"], "step": f["step"]}
+             for f in sup.fired]
+    times = [o.get("t") for o in observations if o.get("t") is not None]
+    report = ReplayReport(status, n, fired, commands, recorded,
+                          start=times[0] if times else None, end=times[-1] if times else None,
+                          cause=sup.abort_reason if sup.aborted else None, cut=log.cut)
+    report.differences = _compare(fired, recorded, tolerance)
+    return report
+
+
 def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
-           tolerance: float = 1.0) -> ReplayReport:
+           tolerance: float = 1.0, telemetry=None) -> ReplayReport:
     """Run ``net``'s supervisor on the sensor readings of ``bag``.
 
     Parameters
@@ -133,6 +210,8 @@ def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
         ``observation`` (:data:`DEFAULT_TOPICS`).
     tolerance : float
         Seconds by which a firing may differ from the recorded one before it is reported.
+    telemetry : Telemetry, optional
+        Sees each replayed observation (``replay --mcap``).
 
     Raises
     ------
@@ -140,6 +219,8 @@ def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
         When the bag cannot be read, or holds no readings to replay (the message names the
         topics it holds).
     """
+    if is_mcap(bag):
+        return replay_mcap(net, bag, tolerance=tolerance, telemetry=telemetry)
     topics = {**DEFAULT_TOPICS, **(topics or {})}
     held = _bag_topics(bag)
     exact = held.get(topics["observation"], (None, 0))[1] > 0
@@ -148,6 +229,8 @@ def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
         raise _no_readings(bag, topics, held)
     compass = held.get(topics["heading"], (None, 0))[1] > 0
     sup = Supervisor(net, sensors=("echosounder", "compass") if compass else ("echosounder",))
+    if telemetry is not None:
+        telemetry.attach(sup)
     heading: Optional[float] = None  # the latest heading not yet handed to the supervisor
     manual = False
     recorded: list = []
@@ -186,6 +269,8 @@ def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
                 heading = None  # a reading counts once
             cmd = sup.step(obs)
             n += 1
+            if telemetry is not None:
+                telemetry.observe(obs, cmd, sup, None)
             now = (cmd.heading, cmd.speed, cmd.done, cmd.abort)
             if now != last_cmd:
                 commands.append({"time": t, "heading": cmd.heading, "speed": cmd.speed,

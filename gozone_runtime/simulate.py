@@ -213,7 +213,7 @@ class SimulationReport:
 def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
              options: Optional[SimOptions] = None, *, journal=None, resume: bool = False,
              t_max: Optional[float] = None, log_path=None,
-             pace: Optional[float] = None) -> SimulationReport:
+             pace: Optional[float] = None, telemetry=None) -> SimulationReport:
     """Run ``net`` on a simulated vehicle starting at ``start`` (east, north).
 
     Parameters
@@ -236,6 +236,9 @@ def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
         step, and for the Folaga model the thrust and turn commands (empty for kinematic).
     pace : float, optional
         Simulated seconds per wall-clock second (default: as fast as it goes).
+    telemetry : gozone_runtime.telemetry.Telemetry, optional
+        Sees every observation with the vehicle's true position (the MCAP log, the live
+        view); it is not closed here (the caller ends it with the report).
 
     Raises
     ------
@@ -286,6 +289,9 @@ def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
         sup = Supervisor(net, journal=journal, sensors=SIM_SENSORS, checkpoint=checkpoint,
                          meta={"simulation": sim_meta(options, bathymetry)})
     seen = [len(sup.fired)]
+    if telemetry is not None:
+        telemetry.clock = lambda: vehicle.t  # the log's timeline: true simulated time
+        telemetry.attach(sup)
 
     def watch(obs, cmd):
         if len(sup.fired) != seen[0]:
@@ -293,6 +299,8 @@ def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
                 true_times.append(vehicle.t)
                 arrived(f, obs)
             seen[0] = len(sup.fired)
+        if telemetry is not None:
+            telemetry.observe(obs, cmd, sup, (obs.east, obs.north))
         if log_path is not None:
             rows.append((obs.t, obs.east, obs.north, obs.heading, obs.depth, cmd.heading,
                          sup.step_number, getattr(vehicle, "thrust", None),

@@ -261,6 +261,9 @@ class Supervisor:
         self._watch = {s: SensorWatch(self.sensor_timeout) for s in sensors}
         self._shallow = ShallowWatch(self.min_depth, confirm)
         self._unset_reported: set[str] = set()
+        # An operator's abort (the station's button, a Foxglove service) asked from another
+        # thread: a plain assignment, taken by the next step().
+        self._abort_request: Optional[str] = None
         for p in net.places.values():
             if p.tokens and p.step is not None:
                 self._step_start[p.step] = 0.0
@@ -474,7 +477,8 @@ class Supervisor:
             self.started = True
             for w in self._watch.values():
                 w.grace(self.time)
-        if obs.manual:
+        # An operator's abort ends a manual pause too: the safe action is wanted now.
+        if obs.manual and self._abort_request is None:
             if not self.paused:
                 self.time += dt
                 self.paused = True
@@ -489,6 +493,8 @@ class Supervisor:
                        "paused_total": self.paused_total})
             dt = 0.0
         self.time += dt
+        if self._abort_request is not None and self._operator_abort(obs_t):
+            return self._command
         depth = _usable(obs.depth) if valid else None
         heading = _usable_heading(obs.heading) if valid else None
         if not self._watch["echosounder"].feed(self.time, depth):
@@ -499,6 +505,31 @@ class Supervisor:
         holds = self._sense(depth, valid)
         self._run(holds, shallow, obs_t, valid)
         return self._command
+
+    def request_abort(self, reason: str = "operator", message: str = "") -> None:
+        """Ask for the net's abort at the next observation (safe to call from any thread).
+
+        The next :meth:`step` fires a transition of the net from the marked step into
+        ``abort`` (the step's timeout when it is enabled, else one of its fault exits), so the
+        mission ends exactly as the net's abort does (stop, surface), with
+        :attr:`abort_reason` ``reason`` and an ``operator_abort`` event saying ``message``.
+        Nothing happens once the mission has ended.
+        """
+        if self._abort_request is None:
+            self._abort_message = message or "abort requested by the operator"
+            self._abort_request = str(reason)
+
+    def _operator_abort(self, obs_t) -> bool:
+        """Fire the requested abort; False when no transition of the marking leads to it."""
+        into = [self.net.transitions[tid] for tid in self._enabled
+                if self.net.abort in self.net.transitions[tid].outputs]
+        if not into:
+            return False
+        t = min(into, key=lambda t: (t.role != "timeout", self._order[t.id]))
+        self._event("operator_abort", f"{self._abort_message}: {t.id} fires into abort")
+        self.abort_reason = self._abort_request
+        self._fire(t, obs_t)
+        return True
 
     def _sense(self, depth, valid: bool) -> dict:
         """Feed each live isobath detector once; what each sensor-guarded transition says."""
@@ -641,6 +672,8 @@ class Supervisor:
                     if det is not None:
                         det.armed, det.crossed = d["armed"], d.get("crossed", False)
                         det.count, det.side = d.get("count", 0), d["side"]
+                if r.get("abort_reason"):  # an operator's abort fired a fault or timeout
+                    sup.abort_reason = r["abort_reason"]
                 sup.paused_total = r.get("paused_total", sup.paused_total)
                 sup.vehicle_checkpoint = r.get("vehicle")
                 sup.paused = False
