@@ -19,6 +19,7 @@ import re
 import sys
 
 __all__ = ["EXIT_OK", "EXIT_NEGATIVE", "EXIT_USAGE", "EXIT_LIMIT", "EXIT_INTERNAL", "UsageError",
+           "Terminated", "EXIT_INTERRUPTED", "EXIT_TERMINATED", "interrupted_code",
            "Parser", "Output", "print_error", "program_version", "pair", "fraction",
            "non_negative", "positive", "positive_int", "memory_size", "fault_spec",
            "max_steps_option", "add_executor_options", "write_file", "silence_stdout", "DOT_DRAWN",
@@ -29,6 +30,18 @@ EXIT_OK, EXIT_NEGATIVE, EXIT_USAGE, EXIT_LIMIT, EXIT_INTERNAL = 0, 1, 2, 3, 4
 
 class UsageError(Exception):
     """Bad command-line usage (exit 2)."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, stopping a command the way Ctrl-C does (exit 143 instead of 130)."""
+
+
+EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143
+
+
+def interrupted_code(exc: KeyboardInterrupt) -> int:
+    """The exit code of a command stopped by ``exc``: 143 for SIGTERM, 130 for Ctrl-C."""
+    return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
 
 
 class Parser(argparse.ArgumentParser):

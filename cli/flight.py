@@ -18,11 +18,13 @@ import time
 import xmlrpc.client
 from typing import Optional
 
-from .common import (EXIT_NEGATIVE, EXIT_OK, UsageError, fault_spec, fraction, max_steps_option,
-                     non_negative, pair, positive, print_error)
+from .common import (EXIT_NEGATIVE, EXIT_OK, Terminated, UsageError, fault_spec, fraction,
+                     interrupted_code, max_steps_option, non_negative, pair, positive,
+                     print_error)
 from .loading import folaga_params, load_bathymetry, validated_net
 
 __all__ = ["register", "cmd_simulate", "cmd_run", "cmd_replay", "cmd_watchdog",
+           "default_journal", "numbered_journal", "choose_journal",
            "start_watchdog", "WatchdogProcess"]
 
 
@@ -46,8 +48,13 @@ def register(sub) -> None:
                    help="sim: the simulator, as fast as it goes; folaga: the Folaga over ROS1 "
                         "(a rospy node named gozone, ROS parameters in docs/vehicles.md); "
                         "riptide: the Riptide over MOOS (pymoos, else uXMS and uPokeDB)")
-    c.add_argument("--journal", metavar="F", help="the journal (default MISSION-NAME.journal)")
+    c.add_argument("--journal", metavar="F",
+                   help="the journal (default MISSION-NAME.VEHICLE.journal in the current "
+                        "folder); never overwritten")
     c.add_argument("--resume", action="store_true", help="continue the run in the journal")
+    c.add_argument("--new-journal", action="store_true",
+                   help="when the journal holds a run already, start the next free numbered "
+                        "one beside it (MISSION-NAME.VEHICLE.2.journal, ...)")
     c.add_argument("--pace", type=non_negative, metavar="X",
                    help="sim: X simulated seconds per wall-clock second (default: flat out)")
     c.add_argument("--moos", metavar="F.moos", help="riptide: the MOOS community's .moos file")
@@ -211,16 +218,96 @@ def cmd_simulate(args, out) -> int:
     return EXIT_OK if report.status == "done" else EXIT_NEGATIVE
 
 
+def default_journal(mission_path: str, vehicle: str) -> str:
+    """``MISSION-NAME.VEHICLE.journal`` in the current folder: a sim run and a Folaga run of
+    the same mission keep separate journals."""
+    return f"{os.path.splitext(os.path.basename(mission_path))[0]}.{vehicle}.journal"
+
+
+def numbered_journal(path: str) -> str:
+    """The first free ``STEM.N.EXT`` beside ``path`` (N from 2): ``ty_colo.sim.journal`` gives
+    ``ty_colo.sim.2.journal``, ``run.jsonl`` gives ``run.2.jsonl``."""
+    folder, name = os.path.split(path)
+    stem, ext = os.path.splitext(name)
+    if not ext and stem.startswith("."):  # ".journal": the name is its extension
+        stem, ext = "", stem
+    n = 2
+    while True:
+        candidate = os.path.join(folder, f"{stem}.{n}{ext}" if stem else f"{n}{ext}")
+        if not os.path.exists(candidate):
+            return candidate
+        n += 1
+
+
+def choose_journal(args) -> str:
+    """The journal this run writes, never one that holds a run already.
+
+    Raises
+    ------
+    UsageError
+        ``--resume`` without a journal, or a journal already there without ``--resume`` or
+        ``--new-journal`` (a forgotten ``--resume`` must not wipe the run it would continue).
+    """
+    journal = args.journal or default_journal(args.mission, args.vehicle)
+    if args.resume:
+        if args.new_journal:
+            raise UsageError("--resume continues a journal, --new-journal starts one: not both")
+        if not os.path.exists(journal):
+            raise UsageError(f"{journal}: no journal to resume")
+        return journal
+    if os.path.exists(journal) and os.path.getsize(journal) > 0:
+        fresh = numbered_journal(journal)
+        if args.new_journal:
+            return fresh
+        raise UsageError(f"{journal}: a journal is already there: --resume continues its run, "
+                         f"--new-journal starts {fresh} beside it")
+    return journal
+
+
+def resume_command(args, journal: str) -> str:
+    """The command line that continues this run from ``journal``."""
+    import shlex
+
+    words, argv, i = [], list(getattr(args, "argv", None) or []), 0
+    while i < len(argv):
+        a = argv[i]
+        if a in ("--new-journal", "--resume") or a.startswith("--journal="):
+            pass
+        elif a == "--journal":
+            i += 1
+        else:
+            words.append(a)
+        i += 1
+    if not words:  # called without the typed words (a test's own args)
+        words = ["run", args.mission, args.query, "--vehicle", args.vehicle]
+    return shlex.join(["gozone", *words, "--journal", journal, "--resume"])
+
+
 def cmd_run(args, out) -> int:
-    journal = args.journal or f"{os.path.splitext(os.path.basename(args.mission))[0]}.journal"
-    if args.resume and not os.path.exists(journal):
-        raise UsageError(f"{journal}: no journal to resume")
-    if args.vehicle == "folaga":
-        return _run_folaga(args, out, journal)
-    if args.vehicle == "riptide":
-        return _run_riptide(args, out, journal)
-    found = _simulation(args, out, journal=journal, resume=args.resume,
-                        pace=args.realtime or args.pace or None)
+    journal = choose_journal(args)
+    try:
+        if args.vehicle == "folaga":
+            return _run_folaga(args, out, journal)
+        if args.vehicle == "riptide":
+            return _run_riptide(args, out, journal)
+        return _run_sim(args, out, journal)
+    except KeyboardInterrupt as exc:
+        if os.path.exists(journal) and os.path.getsize(journal) > 0:
+            sys.stderr.write(f"gozone: interrupted; the journal is {journal}; to continue the "
+                             f"run: {resume_command(args, journal)}\n")
+        else:
+            sys.stderr.write("gozone: interrupted before the run started (no journal written)\n")
+        return interrupted_code(exc)
+
+
+def _run_sim(args, out, journal) -> int:
+    previous_term = _sigterm_interrupts()
+    try:
+        found = _simulation(args, out, journal=journal, resume=args.resume,
+                            pace=args.realtime or args.pace or None)
+    finally:
+        if previous_term is not None:
+            signal.signal(signal.SIGTERM, previous_term)
     if found is None:
         return EXIT_NEGATIVE
     report = found[3]
@@ -236,10 +323,10 @@ def cmd_run(args, out) -> int:
 
 
 def _sigterm_interrupts():
-    """Make SIGTERM raise KeyboardInterrupt; returns the previous handler (None when this is
-    not the main thread, where handlers cannot be set)."""
+    """Make SIGTERM raise :class:`cli.common.Terminated` (a KeyboardInterrupt); returns the
+    previous handler (None when this is not the main thread, where handlers cannot be set)."""
     def interrupt(signum, frame):
-        raise KeyboardInterrupt
+        raise Terminated
     try:
         return signal.signal(signal.SIGTERM, interrupt)
     except ValueError:

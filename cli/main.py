@@ -13,7 +13,7 @@ from typing import Callable, Optional, Sequence
 
 from . import campaign, flight, mission, survey
 from .common import (EXIT_INTERNAL, EXIT_LIMIT, EXIT_OK, EXIT_USAGE, Output, Parser, UsageError,
-                     check_outputs, print_error, program_version, silence_stdout)
+                     check_outputs, interrupted_code, print_error, program_version, silence_stdout)
 
 __all__ = ["main", "build_parser"]
 
@@ -52,6 +52,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                              "simulate, run, replay, discover, certify, campaign, identify "
                              "or watchdog (see 'gozone --help')")
         check_outputs(args, _command_parser(parser, args))
+        args.argv = argv  # what was typed: a command may show how to run it again
         code = run(args, out)
     except UsageError as exc:
         code = print_error(out, wants_json, str(exc), EXIT_USAGE)
@@ -69,9 +70,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                           "(GOZONE_DEBUG=1 shows the traceback)", EXIT_INTERNAL)
         else:
             code = print_error(out, wants_json, str(exc), EXIT_USAGE)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM where a command turns it into this
         sys.stderr.write("gozone: interrupted\n")
-        code = 130
+        code = interrupted_code(exc)
     except SystemExit as exc:  # --help and --version
         code = exc.code if isinstance(exc.code, int) else EXIT_OK
     except Exception as exc:  # a bug: still one line, unless debugging

@@ -170,3 +170,75 @@ def test_net_dot_writes_what_the_extension_says(tmp_path):
         code, out, err = gozone("net", TY_COLO, "reach c2", "--dot", tmp_path / f"n{ext}")
         assert code == 0, err
         assert (tmp_path / f"n{ext}").read_bytes().lstrip()[:4].startswith(magic), ext
+
+
+# --- item 9: a journal is never overwritten ---------------------------------------------------
+def test_default_journal_names_the_vehicle_and_numbered_names_are_free(tmp_path):
+    from cli.flight import default_journal, numbered_journal
+    assert default_journal("/x/ty_colo.yaml", "sim") == "ty_colo.sim.journal"
+    assert default_journal("ty_colo.yaml", "folaga") != default_journal("ty_colo.yaml", "sim")
+    first = tmp_path / "run.jsonl"
+    first.write_text("{}\n")
+    assert numbered_journal(str(first)) == str(tmp_path / "run.2.jsonl")
+    (tmp_path / "run.2.jsonl").write_text("{}\n")
+    assert numbered_journal(str(first)) == str(tmp_path / "run.3.jsonl")
+
+
+def test_a_forgotten_resume_refuses_instead_of_wiping_the_journal(tmp_path, monkeypatch,
+                                                                   capsys):
+    monkeypatch.chdir(tmp_path)
+
+    def run(*argv):
+        code = main(["run", str(TY_COLO), *argv, "--vehicle", "sim"])
+        captured = capsys.readouterr()
+        return code, captured.out, captured.err
+
+    code, out, err = run("reach c2")
+    assert code == 0, err
+    journal = tmp_path / "ty_colo.sim.journal"
+    before = journal.read_text()
+    assert before.count("\n") >= 2 and f"journal: {journal.name}" in out.splitlines()
+    code, out, err = run("loop small_l 1 time")
+    assert code == 2 and out == ""
+    one_error_line(err, journal.name, "--resume", "--new-journal")
+    assert journal.read_text() == before
+    code, out, err = run("reach c2", "--new-journal")
+    assert code == 0, err
+    assert "journal: ty_colo.sim.2.journal" in out.splitlines()
+    assert journal.read_text() == before and (tmp_path / "ty_colo.sim.2.journal").exists()
+    code, _, err = run("reach c2", "--resume", "--new-journal")
+    assert code == 2
+    one_error_line(err, "not both")
+
+
+@pytest.mark.parametrize("sig, expected", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_an_interrupted_run_says_where_its_journal_is_and_how_to_resume(tmp_path, sig,
+                                                                        expected):
+    query = "loop small_l 6 times"
+    journal = tmp_path / "j.journal"
+    env = dict(os.environ)
+    env.pop("GOZONE_DEBUG", None)
+    argv = [sys.executable, "-m", "cli", "run", str(TY_COLO), query, "--vehicle", "sim",
+            "--seed", "3", "--pace", "200", "--journal", str(journal)]
+    child = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             env=env)
+    deadline = time.monotonic() + 120  # the run flies ~6 s at this pace: stop it mid-way
+    while time.monotonic() < deadline and journal.read_text().count('"kind":"fire"') < 3 \
+            if journal.exists() else time.monotonic() < deadline:
+        time.sleep(0.05)
+    child.send_signal(sig)
+    _, err = child.communicate(timeout=60)
+    assert child.returncode == expected, err
+    line = err.strip().splitlines()[-1]
+    assert "Traceback" not in err
+    assert f"the journal is {journal}" in line and "--resume" in line, line
+    resume = line.split("to continue the run: ", 1)[1]
+    assert resume.startswith("gozone run ") and f"--journal {journal} --resume" in resume
+    import shlex
+    words = shlex.split(resume)[1:]
+    i = words.index("--pace")
+    assert words[i + 1] == "200"
+    del words[i:i + 2]  # the rest of the run flat out: the test need not wait for it
+    code, out, err = gozone(*words)  # the command it shows continues the run
+    assert code == 0, err
+    assert "done after" in out

@@ -506,8 +506,9 @@ def test_abort_publishes_zero_thrust(ros, tmp_path):
 
 
 def test_sigterm_stops_the_thrust_and_resume_completes(ros, tmp_path):
-    """SIGTERM mid-step (as systemd or roslaunch stop a node): thrust 0 goes out, exit 130;
-    ``--resume`` then continues at the same step, on ROS time, and completes."""
+    """SIGTERM mid-step (as systemd or roslaunch stop a node): thrust 0 goes out, exit 143
+    with the journal and the command that resumes; ``--resume`` then continues at the same
+    step, on ROS time, and completes."""
     query = "reach b2"
     # 10x: the world goes on while the run is down (the test's own steps included), and the
     # resumed step's timeout counts that time
@@ -531,8 +532,10 @@ def test_sigterm_stops_the_thrust_and_resume_completes(ros, tmp_path):
         wait_until(armed, 60, "the second step to arm")
         assert proc.poll() is None, ros.log("interrupted")
         proc.send_signal(signal.SIGTERM)
-        assert proc.wait(timeout=30) == 130, ros.log("interrupted")
-    assert ros.log("interrupted").strip().splitlines()[-1] == "gozone: interrupted"
+        assert proc.wait(timeout=30) == 143, ros.log("interrupted")
+    last = ros.log("interrupted").strip().splitlines()[-1]
+    assert last.startswith(f"gozone: interrupted; the journal is {journal}; to continue "), last
+    assert last.endswith(f"--journal {journal} --resume"), last
     forward = data(read_bag(bag.path), "/aww_forward")
     assert any(v > 0.5 for _, v in forward) and forward[-1][1] == 0.0
     before = [(r["transition"].split("_")[0], r["step"]) for r in journal_records(journal)
