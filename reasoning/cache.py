@@ -51,7 +51,7 @@ from .compiler import rules_path, until_value
 from .errors import MissionError
 from .loader import _MAX_FILE_BYTES, load_mission, mission_from_bytes, read_bytes
 from .mission import (Crosses, Cycle, CycleStability, Detection, Elapsed, ElapsedAs, Mission,
-                      Safety, Step, Zone)
+                      Errors, Safety, Step, Zone)
 
 __all__ = ["cache_dir", "open_reasoner", "load_cached", "MIN_BYTES", "FORMAT"]
 
@@ -106,7 +106,8 @@ def _step_row(s: Step) -> tuple:
 def _mission_rows(m: Mission) -> tuple:
     return (m.name, m.start, m.speed, m.origin, (m.detection.hysteresis, m.detection.confirm),
             m.timeout_factor, m.bathymetry,
-            (m.safety.sensor_timeout, m.safety.min_depth, m.safety.max_duration),
+            (m.safety.sensor_timeout, m.safety.min_depth, m.safety.max_duration,
+             tuple(m.safety.errors.to_dict().values())),
             [(c, s.lap_factor, s.capture_radius, s.certified) for c, s in m.stability.items()],
             list(m.warnings),
             [(z.id, z.east, z.north, z.cycle, z.line) for z in m.zones.values()],
@@ -250,7 +251,8 @@ def _mission_from_rows(rows: tuple, path: str) -> Mission:
         name=name, zones=_Rows(zone_rows, make_zone), cycles=_Rows(cycle_rows, make_cycle),
         transitions=_Steps(transition_rows, untils), start=start, speed=speed,
         origin=None if origin is None else tuple(origin), detection=Detection(*detection),
-        timeout_factor=timeout_factor, bathymetry=bathymetry, safety=Safety(*safety),
+        timeout_factor=timeout_factor, bathymetry=bathymetry,
+        safety=Safety(*safety[:3], Errors(*safety[3])),
         stability={c: CycleStability(a, b, cert) for c, a, b, cert in stability},
         path=path, warnings=tuple(warnings))
     object.__setattr__(mission, "_all_steps", all_steps)

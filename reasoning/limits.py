@@ -20,6 +20,7 @@ from __future__ import annotations
 
 __all__ = ["MAX_SECONDS", "MIN_SECONDS", "MAX_COORDINATE", "MIN_SPEED", "MAX_SPEED", "MAX_ISOBATH",
            "MAX_TIMEOUT_FACTOR", "MAX_HYSTERESIS", "MAX_CONFIRM", "MAX_LAP_FACTOR", "MAX_LAPS",
+           "MAX_HEADING_ERROR", "MAX_SPEED_ERROR", "MAX_CURRENT", "MAX_DEPTH_ERROR",
            "DEFAULT_MAX_STEPS", "max_route_seconds"]
 
 MAX_SECONDS = 1e9  # any duration: cost, elapsed, default, timeout, sensor_timeout, max_duration
@@ -33,6 +34,11 @@ MAX_HYSTERESIS = 100.0  # metres
 MAX_CONFIRM = 10_000  # samples
 MAX_LAP_FACTOR = 1000.0
 MAX_LAPS = 1000  # laps of one loop or survey goal
+# safety: errors (the proof in the world): beyond these a proof would say nothing useful
+MAX_HEADING_ERROR = 90.0  # degrees either way: wider, the vehicle may go backwards
+MAX_SPEED_ERROR = 0.9  # fraction of the cruise speed either way: the vehicle keeps way on
+MAX_CURRENT = MAX_SPEED  # m/s
+MAX_DEPTH_ERROR = MAX_ISOBATH  # metres
 DEFAULT_MAX_STEPS = 100_000  # steps of one plan, unless the caller sets its own limit
 
 

@@ -31,8 +31,8 @@ from typing import Optional
 from . import limits as L
 from .errors import MissionError, did_you_mean, short_text
 from .query import KEYWORDS
-from .mission import (Crosses, Cycle, CycleStability, Detection, Elapsed, ElapsedAs, Mission,
-                      Safety, Step, Until, Zone)
+from .mission import (Crosses, Cycle, CycleStability, Detection, Elapsed, ElapsedAs, Errors,
+                      Mission, Safety, Step, Until, Zone)
 from .yamlnodes import Node, YamlError, compose
 
 __all__ = ["load_mission", "parse_mission", "IDENT", "QUERY_KEYWORDS"]
@@ -229,7 +229,8 @@ class _MissionReader:
                        warnings=tuple(self.warnings), safety=safety, stability=stability)
 
     def read_safety(self, node: Node) -> Safety:
-        fields = self.mapping(node, "safety", ("sensor_timeout", "min_depth", "max_duration"))
+        fields = self.mapping(node, "safety", ("sensor_timeout", "min_depth", "max_duration",
+                                               "errors"))
         d = Safety()
         sensor_timeout, min_depth, max_duration = d.sensor_timeout, d.min_depth, d.max_duration
         if "sensor_timeout" in fields:
@@ -239,7 +240,24 @@ class _MissionReader:
                                     at_most=L.MAX_ISOBATH)
         if "max_duration" in fields and not fields["max_duration"][1].is_null():
             max_duration = self.seconds(fields["max_duration"][1], "safety: max_duration")
-        return Safety(sensor_timeout, min_depth, max_duration)
+        errors = d.errors
+        if "errors" in fields and not fields["errors"][1].is_null():
+            errors = self.read_errors(fields["errors"][1])
+        return Safety(sensor_timeout, min_depth, max_duration, errors)
+
+    def read_errors(self, node: Node) -> Errors:
+        fields = self.mapping(node, "safety: errors",
+                              ("heading", "speed", "current", "depth", "start"))
+        d = Errors()
+        bounds = {"heading": L.MAX_HEADING_ERROR, "speed": L.MAX_SPEED_ERROR,
+                  "current": L.MAX_CURRENT, "depth": L.MAX_DEPTH_ERROR,
+                  "start": L.MAX_COORDINATE}
+        values = d.to_dict()
+        for name, top in bounds.items():
+            if name in fields:
+                values[name] = self.number(fields[name][1], f"safety: errors: {name}",
+                                           at_least=0.0, at_most=top)
+        return Errors(**values)
 
     def read_stability(self, node: Node, cycles) -> dict:
         if node.kind != "map":

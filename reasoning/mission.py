@@ -27,7 +27,7 @@ from typing import Optional, Union
 
 __all__ = [
     "Zone", "Elapsed", "ElapsedAs", "Crosses", "Until", "Step", "Cycle", "Detection",
-    "Mission", "until_to_dict",
+    "Mission", "until_to_dict", "Safety", "Errors",
 ]
 
 
@@ -164,19 +164,45 @@ class Detection:
 
 
 @dataclass(frozen=True)
+class Errors:
+    """The ``safety: errors:`` block (DESIGN sections 2 and 6): what the proof in the world
+    assumes of the vehicle and its sensors.
+
+    ``heading`` degrees either way at any time (compass and steering), ``speed`` a fraction of
+    the cruise speed either way, ``current`` metres per second in any direction (it may change),
+    ``depth`` metres of echosounder and survey error, ``start`` metres: the radius of the
+    start position around the start zone.
+    """
+
+    heading: float = 3.0
+    speed: float = 0.1
+    current: float = 0.05
+    depth: float = 0.1
+    start: float = 5.0
+
+    def to_dict(self) -> dict:
+        return {"heading": self.heading, "speed": self.speed, "current": self.current,
+                "depth": self.depth, "start": self.start}
+
+
+@dataclass(frozen=True)
 class Safety:
     """The mission's ``safety:`` block (DESIGN section 2): what ends a mission in ``abort``.
 
     ``sensor_timeout`` seconds without a fresh echosounder (or compass) reading, water
     shallower than ``min_depth`` metres under the vehicle, or more than ``max_duration``
-    seconds of mission time (``None``: no endurance budget).
+    seconds of mission time (``None``: no endurance budget); ``errors`` the bounds the proof
+    in the world assumes (:class:`Errors`).
     """
 
     sensor_timeout: float = 5.0
     min_depth: float = 0.5
     max_duration: Optional[float] = None
+    errors: Errors = field(default_factory=Errors)  # what the proof in the world assumes
 
     def to_dict(self) -> dict:
+        """What the mission net carries (the supervisor's limits; ``errors`` stay with the
+        mission, for the proof in the world)."""
         return {"sensor_timeout": self.sensor_timeout, "min_depth": self.min_depth,
                 "max_duration": self.max_duration}
 

@@ -6,7 +6,7 @@ person reads.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Optional
 
 from .mission import Crosses, Elapsed, ElapsedAs, Until, until_to_dict
@@ -33,6 +33,7 @@ class PlanStep:
     goal: int = 1
     timeout: Optional[float] = None
     step: int = -1  # index of the mission step
+    capped: bool = False  # the timeout was shortened by the bathymetry (petri.world)
 
     def to_dict(self) -> dict:
         d = {"from": self.source, "to": self.target, "kind": self.kind, "cycle": self.cycle,
@@ -40,6 +41,8 @@ class PlanStep:
              "cost": self.cost, "goal": self.goal}
         if self.timeout is not None:
             d["timeout"] = self.timeout
+        if self.capped:
+            d["capped"] = True
         return d
 
     @classmethod
@@ -47,7 +50,8 @@ class PlanStep:
         """The step back from its JSON form (hand-made plans, tests)."""
         return cls(d["from"], d["to"], d["kind"], d.get("cycle"), float(d["heading"]),
                    until_from_dict(d["until"]), float(d["cost"]), d.get("lap"),
-                   int(d.get("goal", 1)), d.get("timeout"), int(d.get("step", -1)))
+                   int(d.get("goal", 1)), d.get("timeout"), int(d.get("step", -1)),
+                   bool(d.get("capped", False)))
 
 
 @dataclass(frozen=True)
@@ -88,16 +92,32 @@ class Plan:
                    bool(d.get("optimal", True)), tuple(d.get("avoid", ())),
                    tuple(d.get("notes", ())))
 
+    def with_timeouts(self, timeouts) -> "Plan":
+        """The same plan with each step's ``timeout`` (and ``capped``) set: ``timeouts`` holds
+        one ``(seconds, capped)`` pair a step, in order (:func:`petri.world.plan_timeouts`)."""
+        timeouts = list(timeouts)
+        if len(timeouts) != len(self.steps):
+            raise ValueError(f"{len(timeouts)} timeouts for {len(self.steps)} steps")
+        steps = tuple(replace(s, timeout=float(t), capped=bool(c))
+                      for s, (t, c) in zip(self.steps, timeouts))
+        return replace(self, steps=steps)
+
     def table(self) -> str:
-        """A readable table of the steps."""
+        """A readable table of the steps (the timeout column when the steps carry one)."""
         head = ["#", "from", "to", "kind", "cycle", "lap", "heading", "until", "cost s"]
+        timed = any(s.timeout is not None for s in self.steps)
+        if timed:
+            head.append("timeout s")
         rows = []
         for i, s in enumerate(self.steps, 1):
             rows.append([str(i), s.source, s.target, s.kind, s.cycle or "-",
                          "-" if s.lap is None else str(s.lap), f"{s.heading:.1f}",
                          format_until(s.until), f"{s.cost:.1f}"])
+            if timed:
+                rows[-1].append("-" if s.timeout is None
+                                else f"{s.timeout:.1f}" + (" capped" if s.capped else ""))
         widths = [max(len(r[k]) for r in [head] + rows) for k in range(len(head))]
-        right = {0, 5, 6, 8}
+        right = {0, 5, 6, 8, 9}
 
         def line(r):
             return "  ".join(c.rjust(w) if k in right else c.ljust(w)
