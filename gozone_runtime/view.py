@@ -108,6 +108,7 @@ def open_view(net, plan, mission, *, mission_path=None, bathymetry=None, bathyme
             server = LiveServer(live[0], live[1], tele, token=token, mission=mission,
                                 plan=plan, bathymetry=bathymetry, mcap_path=mcap_path)
             sinks.append(server)
+            tele.sinks.append(server)
             tele.live = server
         else:
             tele.live = None
