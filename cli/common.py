@@ -57,6 +57,18 @@ class Parser(argparse.ArgumentParser):
         self._negative_number_matcher = re.compile(r"^-\.?\d")
 
     def error(self, message: str):  # one line, no usage dump
+        m = re.search(r"argument (\S+): invalid choice: '([^']*)' \(choose from (.*)\)$",
+                      message)
+        if m:  # a typo: name the closest choice
+            from reasoning.errors import did_you_mean
+            what, given = m.group(1), m.group(2)
+            choices = re.findall(r"'([^']*)'", m.group(3))
+            hint = did_you_mean(given, choices)
+            if what == "COMMAND":
+                raise UsageError(f"unknown command '{given}'{hint} (see '{self.prog} --help' "
+                                 f"for the commands)")
+            message = f"argument {what}: invalid choice: '{given}'{hint} (choose from " \
+                      f"{', '.join(choices)})"
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
 

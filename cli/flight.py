@@ -470,6 +470,7 @@ def _run_riptide(args, out, journal) -> int:
     from gozone_runtime.loop import run as run_loop
     from gozone_runtime.supervisor import Supervisor
 
+    _check_moos_tools()  # before planning: nothing can fly without them
     found = validated_net(args, out)
     if found is None:
         return EXIT_NEGATIVE
@@ -520,6 +521,26 @@ def _run_riptide(args, out, journal) -> int:
                            f"{k}={v}" for k, v in e.items() if k not in ("t", "kind", "seq"))}
                         for e in bridge.events], resumed_from, journal,
                        own_events=("riptide_",))
+
+
+def _check_moos_tools() -> None:
+    """Without pymoos the bridge runs ``uXMS`` and ``uPokeDB``: say which is missing, rather
+    than let the first launch fail as if the MOOSDB were unreachable."""
+    import shutil
+
+    from vehicles.moos import import_pymoos
+
+    try:
+        import_pymoos()
+        return
+    except (ImportError, OSError):
+        pass
+    missing = [tool for tool in ("uXMS", "uPokeDB") if shutil.which(tool) is None]
+    if missing:
+        raise UsageError(f"--vehicle riptide needs pymoos (pip install pymoos) or the MOOS tools "
+                         f"uXMS and uPokeDB on PATH: {' and '.join(missing)} "
+                         f"{'is' if len(missing) == 1 else 'are'} not found (MOOS-IvP's bin "
+                         f"folder)")
 
 
 def cmd_replay(args, out) -> int:

@@ -12,6 +12,7 @@ import sys
 from typing import Callable, Optional, Sequence
 
 from . import campaign, flight, mission, survey
+from .help import describe
 from .common import (EXIT_INTERNAL, EXIT_LIMIT, EXIT_OK, EXIT_USAGE, Output, Parser, UsageError,
                      check_outputs, interrupted_code, print_error, program_version, silence_stdout)
 
@@ -25,6 +26,10 @@ def build_parser():
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     for family in (mission, flight, survey, campaign):
         family.register(sub)
+    describe(sub)
+    p.epilog = ("'gozone COMMAND --help' says what a command does, what MISSION and QUERY are, "
+                "and its exit codes. Exit codes: 0 success; 1 a negative answer; 2 bad input or "
+                "usage; 3 a resource limit reached; 4 an internal error.")
     return p
 
 
@@ -47,10 +52,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         parser = build_parser()
         args = parser.parse_args(argv)
         run: Optional[Callable] = getattr(args, "run", None)
-        if run is None:
-            raise UsageError("a command is needed: check, compile, query, net, validate, "
-                             "simulate, run, replay, discover, certify, campaign, identify "
-                             "or watchdog (see 'gozone --help')")
+        if run is None:  # bare `gozone`: the usage and the commands, on stderr
+            sys.stderr.write(parser.format_help())
+            sys.stderr.write("gozone: error: a command is needed\n")
+            return EXIT_USAGE
         check_outputs(args, _command_parser(parser, args))
         args.argv = argv  # what was typed: a command may show how to run it again
         code = run(args, out)

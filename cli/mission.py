@@ -49,9 +49,11 @@ def register(sub) -> None:
     c.set_defaults(run=cmd_net)
 
     c = sub.add_parser("validate", help="prove a mission net sound, or analyse a PNML P/T net",
-                       description="gozone validate MISSION QUERY [--max-states N] "
-                                   "[--max-memory SIZE] [--json]  |  gozone validate --pnml F "
-                                   "[--max-states N] [--max-memory SIZE] [--json]")
+                       description="Prove the mission net of MISSION's plan for QUERY "
+                                   "sound (every run ends in done or a safe abort, no "
+                                   "deadlock, every transition can fire), by exploring its "
+                                   "state classes; or, with --pnml F instead of MISSION QUERY, "
+                                   "analyse a PNML P/T net (deadlocks, bounds, liveness).")
     c.add_argument("mission", metavar="MISSION", nargs="?")
     c.add_argument("query", metavar="QUERY", nargs="?")
     c.add_argument("--pnml", metavar="F", help="analyse this PNML file instead")
@@ -77,8 +79,9 @@ def cmd_check(args, out) -> int:
     graph = analyse(mission)
     warnings = list(mission.warnings) + graph.warnings(mission)
     n_legs = sum(len(c.legs) for c in mission.cycles.values())
+    failed = bool(warnings and args.strict)  # --strict: a warning is a failure, not an "ok"
     if args.json:
-        out.json({"status": "ok", "mission": mission.name, "zones": len(mission.zones),
+        out.json({"status": "warnings" if failed else "ok", "mission": mission.name, "zones": len(mission.zones),
                   "cycles": len(mission.cycles), "legs": n_legs,
                   "transitions": len(mission.transitions), "start": mission.start,
                   "start_reachable_again": graph.start_returns,
@@ -86,10 +89,12 @@ def cmd_check(args, out) -> int:
                   "unreachable_cycles": graph.unreachable_cycles,
                   "dead_ends": graph.dead_ends, "warnings": warnings})
     else:
-        out.text(f"{args.mission}: ok: {mission.summary()}")
+        verdict = f"{len(warnings)} warning{'s' if len(warnings) != 1 else ''} (--strict)" \
+            if failed else "ok"
+        out.text(f"{args.mission}: {verdict}: {mission.summary()}")
         for w in warnings:
             out.text(f"{args.mission}: warning: {w}")
-    return EXIT_NEGATIVE if (warnings and args.strict) else EXIT_OK
+    return EXIT_NEGATIVE if failed else EXIT_OK
 
 
 def cmd_compile(args, out) -> int:

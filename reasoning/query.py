@@ -25,7 +25,7 @@ import re
 from dataclasses import dataclass
 from typing import Optional, Union
 
-from .errors import QueryError
+from .errors import QueryError, did_you_mean
 from .limits import MAX_LAPS
 
 __all__ = ["Item", "Reach", "Visit", "Loop", "Survey", "Goal", "Query", "parse_query",
@@ -97,6 +97,13 @@ class _Tok:
         return "the end of the query" if self.kind == "end" else f"'{self.text}'"
 
 
+def _hint(tok: _Tok, keywords) -> str:
+    """`` (did you mean 'reach'?)`` when a mistyped word is close to one of ``keywords``."""
+    if tok.kind != "word":
+        return ""
+    return did_you_mean(tok.text.lower(), keywords)
+
+
 def _tokens(text: str) -> list[_Tok]:
     out, pos = [], 0
     while not _SPACE.match(text, pos):
@@ -137,7 +144,8 @@ class _Parser:
         tok = self.take()
         if tok.keyword not in keywords:
             want = " or ".join(f"'{k}'" for k in keywords)
-            raise QueryError(f"expected {want}, got {tok.shown()}", tok.column)
+            raise QueryError(f"expected {want}, got {tok.shown()}{_hint(tok, keywords)}",
+                             tok.column)
         return tok
 
     def name(self, what: str) -> _Tok:
@@ -193,7 +201,8 @@ class _Parser:
                 return Survey(self.times())
             return Survey(1)
         raise QueryError("expected a goal ('reach', 'visit', 'loop' or 'survey'), got "
-                         f"{tok.shown()}", tok.column)
+                         f"{tok.shown()}{_hint(tok, ('reach', 'visit', 'loop', 'survey', 'from'))}",
+                         tok.column)
 
     def query(self, text: str) -> Query:
         start = None
@@ -212,7 +221,7 @@ class _Parser:
                 raise QueryError("unexpected ','; a list of items follows 'visit' or "
                                  "'avoiding'", tok.column)
             raise QueryError(f"expected 'then', 'avoiding' or the end of the query, got "
-                             f"{tok.shown()}", tok.column)
+                             f"{tok.shown()}{_hint(tok, ('then', 'avoiding'))}", tok.column)
         return Query(text, start, tuple(goals), avoid)
 
 

@@ -118,9 +118,10 @@ def test_missing_file_and_usage_errors(tmp_path):
     code, _, err = gozone("check", tmp_path / "absent.yaml")
     assert code == 2
     assert_one_error_line(err, "absent.yaml", "cannot read")
-    code, _, err = gozone()
+    code, _, err = gozone()  # bare: the usage and the commands, then the one error line
     assert code == 2
-    assert_one_error_line(err, "command")
+    assert err.startswith("usage: gozone") and "Traceback" not in err
+    assert err.strip().splitlines()[-1] == "gozone: error: a command is needed"
     code, _, err = gozone("query", TY_COLO)
     assert code == 2
     assert_one_error_line(err, "QUERY")

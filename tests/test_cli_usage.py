@@ -242,3 +242,84 @@ def test_an_interrupted_run_says_where_its_journal_is_and_how_to_resume(tmp_path
     code, out, err = gozone(*words)  # the command it shows continues the run
     assert code == 0, err
     assert "done after" in out
+
+
+# --- item 16: help, typos, verdicts that say what they mean ----------------------------------
+def test_every_command_help_describes_it_its_arguments_and_exit_codes(capsys):
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    assert len(sub.choices) >= 13
+    for name, command in sub.choices.items():
+        page = command.format_help()
+        positionals = {a.metavar for a in command._actions if not a.option_strings}
+        assert command.description and len(command.description) > 20, name
+        assert "exit codes:" in page and "  2    bad input" in page, name
+        if "MISSION" in positionals:
+            assert "MISSION is a mission file" in page, name
+        if "QUERY" in positionals:
+            assert "QUERY says where to go" in page and "loop CYCLE N times" in page, name
+            assert "[from ZONE] GOAL [then GOAL ...]" in page, name
+    assert main(["simulate", "--help"]) == 0
+    assert "aborted or grounded" in capsys.readouterr().out
+
+
+def test_bare_gozone_prints_the_usage_and_the_commands(capsys):
+    assert main([]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: gozone")
+    for name in ("check", "query", "simulate", "run", "campaign", "identify", "watchdog"):
+        assert f"\n    {name} " in err, name
+    assert err.strip().splitlines()[-1] == "gozone: error: a command is needed"
+
+
+def test_typos_get_a_suggestion(capsys):
+    assert main(["chek", str(TY_COLO)]) == 2
+    one_error_line(capsys.readouterr().err, "unknown command 'chek'", "did you mean 'check'?")
+    assert main(["run", str(TY_COLO), "reach c2", "--vehicle", "folga"]) == 2
+    one_error_line(capsys.readouterr().err, "did you mean 'folaga'?")
+    for query, meant in (("reech c2", "reach"), ("loop small_l 2 tims", "times"),
+                         ("reach c2 avoidng b1", "avoiding"), ("surve all", "survey")):
+        assert main(["query", str(TY_COLO), query]) == 2
+        one_error_line(capsys.readouterr().err, f"did you mean '{meant}'?")
+    assert main(["query", str(TY_COLO), "reach c2 xyzzy"]) == 2
+    assert "did you mean" not in capsys.readouterr().err  # nothing close: no guess
+
+
+def test_check_strict_with_warnings_does_not_say_ok(tmp_path, capsys):
+    text = TY_COLO.read_text()
+    assert "\nzones:\n" in text
+    # a zone nothing leads to: a warning (unreachable), which --strict makes a failure
+    mission = tmp_path / "warned.yaml"
+    mission.write_text(text.replace("\nzones:\n", "\nzones:\n  lonely: [500, 500]\n"))
+    assert main(["check", str(mission)]) == 0
+    out = capsys.readouterr().out
+    assert f"{mission}: ok: " in out and "lonely" in out
+    assert main(["check", str(mission), "--strict"]) == 1
+    first = capsys.readouterr().out.splitlines()[0]
+    assert ": ok" not in first and "(--strict)" in first and "warning" in first, first
+    assert main(["check", str(mission), "--strict", "--json"]) == 1
+    assert json.loads(capsys.readouterr().out)["status"] == "warnings"
+
+
+def test_a_mission_given_for_params_is_named_for_what_it_is(capsys):
+    code = main(["simulate", str(TY_COLO), "reach c2", "--model", "folaga",
+                 "--params", str(TY_COLO)])
+    assert code == 2
+    line = one_error_line(capsys.readouterr().err, "not a parameter file", "mission")
+    assert "unknown key" not in line
+
+
+def test_riptide_without_the_moos_tools_names_the_missing_tool(tmp_path, monkeypatch, capsys):
+    import vehicles.moos as moos
+
+    def no_pymoos():
+        raise ImportError("no pymoos")
+
+    monkeypatch.setattr(moos, "import_pymoos", no_pymoos)
+    monkeypatch.setenv("PATH", str(tmp_path))  # no uXMS, no uPokeDB
+    code = main(["run", str(TY_COLO), "reach c2", "--vehicle", "riptide", "--journal",
+                 str(tmp_path / "j")])
+    assert code == 2
+    line = one_error_line(capsys.readouterr().err, "uXMS")
+    assert "MOOSDB" not in line
+    assert not (tmp_path / "j").exists()

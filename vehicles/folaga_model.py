@@ -627,6 +627,10 @@ def read_parameter_file(path) -> ParameterFile:
     if not isinstance(doc, dict):
         raise ParamsError(f"{path}:1: expected a mapping with params: {{p1, p2, p5, p6}}")
     unknown = set(doc) - {"model", "format", "params", "controller", "fit", "source"}
+    if unknown & {"zones", "cycles", "transitions"}:  # a mission given for its parameters
+        raise ParamsError(f"{path}:1: not a parameter file: it holds a mission (zones, "
+                          f"cycles); --params takes the file `gozone identify LOG -o F.yaml` "
+                          f"writes (keys model, params: p1, p2, p5, p6)")
     if unknown:
         key = sorted(unknown)[0]
         raise ParamsError(f"{line_of(key)}: unknown key {key!r} (expected model, params, "
