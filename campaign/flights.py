@@ -359,12 +359,14 @@ def summarize(rows: Sequence[dict]) -> dict:
 
 
 def run_campaign(setup: Setup, spec: CampaignSpec, runs: int, seed: int, executor,
-                 progress: Optional[Callable[[int, int], None]] = None) -> List[dict]:
+                 progress: Optional[Callable[[int, int], None]] = None,
+                 rows: Optional[list] = None) -> List[dict]:
     """Draw ``runs`` conditions and fly them on ``executor`` (anything with
-    ``map(fn, items, progress=...)``: :class:`campaign.executor.Executor`); the rows,
-    in run order."""
+    ``map(fn, items, progress=..., results=...)``: :class:`campaign.executor.Executor`); the
+    rows, in run order. ``rows``, when given, is filled in place as runs finish (None for a
+    run not flown yet): a campaign stopped midway keeps the rows it had."""
     conditions = [spec.draw(seed, i) for i in range(runs)]
-    return executor.map(partial(fly, setup), conditions, progress=progress)
+    return executor.map(partial(fly, setup), conditions, progress=progress, results=rows)
 
 
 class SequentialExecutor:
@@ -373,10 +375,12 @@ class SequentialExecutor:
 
     workers = 1
 
-    def map(self, fn, items, *, progress=None, batch_size=None):
-        out = []
+    def map(self, fn, items, *, progress=None, batch_size=None, results=None):
+        items = list(items)
+        out = [] if results is None else results
+        out[:] = [None] * len(items)
         for i, x in enumerate(items):
-            out.append(fn(x))
+            out[i] = fn(x)
             if progress is not None:
                 progress(i + 1, len(items))
         return out

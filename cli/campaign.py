@@ -12,8 +12,8 @@ import math
 import os
 import sys
 
-from .common import (EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, UsageError, add_executor_options,
-                     positive_int)
+from .common import (EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, EXIT_USAGE, UsageError,
+                     add_executor_options, positive_int)
 from .loading import load_bathymetry, validated_net
 
 
@@ -142,16 +142,28 @@ def _check_faults(spec) -> None:
                 raise UsageError(f"--fault {f}: {exc}") from None
 
 
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread as Ctrl-C raises KeyboardInterrupt."""
+
+
+def _raise_terminated(signum, frame):
+    raise _Terminated()
+
+
 def cmd_campaign(args, out) -> int:
+    import signal
+    import threading
     import time
 
+    from campaign.executor import SchedulerLost, check_scheduler, open_executor_from_args
     from campaign.flights import CampaignSpec, progress_bar, run_campaign, summarize, write_rows
-    from campaign.executor import open_executor_from_args
 
     spec = CampaignSpec(noise=args.noise, dropout=args.dropout, spikes=args.spikes,
                         current_speed=args.current_speed, current_dir=args.current_dir,
                         offset=args.offset, models=args.model, faults=tuple(args.fault))
     _check_faults(spec)
+    if args.scheduler:      # before the planning and the bathymetry: said within seconds
+        args.scheduler = check_scheduler(args.scheduler)
     found = _setup(args, out)
     if found is None:
         return EXIT_NEGATIVE
@@ -175,12 +187,40 @@ def cmd_campaign(args, out) -> int:
     if not args.json and sys.stderr.isatty():
         show = progress_bar(sys.stderr)
     started = time.monotonic()
-    with open_executor_from_args(args) as ex:
-        startup = time.monotonic() - started
-        workers = ex.workers
-        where = ex.address if not ex.local else "local"
-        rows = run_campaign(setup, spec, args.runs, args.seed, ex, progress=show)
-        flying = time.monotonic() - started - startup
+    slots: list = [None] * args.runs      # filled as runs finish: kept if the campaign stops
+    workers, where, startup = 0, args.scheduler or "local", None
+    stopped = None                        # (why, exit code) of a campaign stopped midway
+    in_main = threading.current_thread() is threading.main_thread()
+    old_term = signal.signal(signal.SIGTERM, _raise_terminated) if in_main else None
+    try:
+        with open_executor_from_args(args) as ex:
+            startup = time.monotonic() - started
+            workers = ex.workers
+            where = ex.address if not ex.local else "local"
+            run_campaign(setup, spec, args.runs, args.seed, ex, progress=show, rows=slots)
+            flying = time.monotonic() - started - startup
+    except KeyboardInterrupt:
+        stopped = ("interrupted (SIGINT)", 130)
+    except _Terminated:
+        stopped = ("terminated (SIGTERM)", 143)
+    except SchedulerLost as exc:
+        stopped = (f"stopped: the dask scheduler at {exc.address} is gone", EXIT_USAGE)
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, old_term)
+    if stopped is not None:
+        if show is not None:
+            sys.stderr.write("\n")
+        # what is written now is all the campaign keeps: not to be cut short by a second signal
+        ignored = {k: signal.signal(k, signal.SIG_IGN) for k in (signal.SIGINT, signal.SIGTERM)} \
+            if in_main else {}
+        try:
+            return _partial(args, out, mission, spec, slots, stopped, workers, where,
+                            time.monotonic() - started, startup)
+        finally:
+            for k, h in ignored.items():
+                signal.signal(k, h)
+    rows = slots
     wall = time.monotonic() - started
     summary = summarize(rows)
     doc = {"status": "ok", "mission": mission.name, "query": args.query, "seed": args.seed,
@@ -220,6 +260,40 @@ def cmd_campaign(args, out) -> int:
     return EXIT_OK
 
 
+def _partial(args, out, mission, spec, slots, stopped, workers, where, wall, startup) -> int:
+    """A campaign stopped midway: the rows it finished, their summary, both said partial, and
+    the exit code of why it stopped."""
+    from campaign.flights import summarize, write_rows
+
+    why, code = stopped
+    rows = [r for r in slots if r is not None]
+    summary = summarize(rows)
+    doc = {"status": "partial", "stopped": why, "mission": mission.name, "query": args.query,
+           "seed": args.seed, "conditions": spec.to_dict(), "workers": workers,
+           "scheduler": where, "wall_time": wall, "startup_time": startup,
+           "runs_per_second": None, "runs_planned": args.runs, **summary}
+    written = None
+    if args.output:       # even with no row: an older file there must not pass for it
+        try:
+            write_rows(args.output, rows)
+            written = args.output
+            doc["output"] = args.output
+        except OSError as exc:
+            sys.stderr.write(f"gozone: error: {args.output}: cannot write the partial rows: "
+                             f"{exc.strerror or exc}\n")
+    if args.json:
+        out.json(doc)
+    else:
+        for line in campaign_text(doc):
+            out.text(line)
+        if written:
+            out.text(f"rows (partial, {len(rows)} of {args.runs} runs): {written}")
+    where_rows = f"; partial rows in {written}" if written else ""
+    sys.stderr.write(f"gozone: error: campaign {why} after {len(rows)} of {args.runs} runs: "
+                     f"the summary is partial{where_rows}\n")
+    return code
+
+
 def _pct(p) -> str:
     return f"{100 * p:.1f} %"
 
@@ -229,10 +303,20 @@ def campaign_text(doc: dict) -> list:
     lines = []
     n = doc["runs"]
     rate = doc["runs_per_second"]
-    lines.append(f"campaign {doc['mission']}: {n} runs of {doc['query']!r}, seed {doc['seed']}, "
-                 f"{doc['workers']} worker{'s' if doc['workers'] != 1 else ''} "
-                 f"({doc['scheduler']}), {doc['wall_time']:.1f} s wall, start-up "
-                 f"{doc['startup_time']:.1f} s ({rate or math.inf:.1f} runs/s)")
+    if doc["status"] == "partial":
+        lines.append(f"campaign {doc['mission']}: PARTIAL, {doc['stopped']}: {n} of "
+                     f"{doc['runs_planned']} runs of {doc['query']!r} finished, seed "
+                     f"{doc['seed']}, {doc['workers']} worker"
+                     f"{'s' if doc['workers'] != 1 else ''} ({doc['scheduler']}), "
+                     f"{doc['wall_time']:.1f} s wall")
+        if not n:
+            return lines
+    else:
+        lines.append(f"campaign {doc['mission']}: {n} runs of {doc['query']!r}, seed "
+                     f"{doc['seed']}, {doc['workers']} worker"
+                     f"{'s' if doc['workers'] != 1 else ''} ({doc['scheduler']}), "
+                     f"{doc['wall_time']:.1f} s wall, start-up {doc['startup_time']:.1f} s "
+                     f"({rate or math.inf:.1f} runs/s)")
     s = doc["success"]
     lo, hi = s["interval"]
     lines.append(f"success: {s['count']}/{n} = {_pct(s['probability'])} "

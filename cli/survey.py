@@ -363,6 +363,9 @@ def cmd_discover(args, out) -> int:
             raise UsageError(f"{args.output}: exists and was not written by gozone discover: "
                              "not overwriting it (remove it or choose another -o)")
     area = read_area(args.area) if args.area else None
+    if args.scheduler:      # before the bathymetry: a wrong address said within seconds
+        from campaign.executor import check_scheduler
+        args.scheduler = check_scheduler(args.scheduler)
     bathy = Bathymetry.load(args.bathymetry, kriging=args.kriging)
     isobaths = args.isobath or default_isobaths(bathy, args.min_depth)
     if not isobaths:

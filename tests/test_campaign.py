@@ -350,3 +350,228 @@ def test_a_worker_lost_mid_campaign_costs_a_retry_not_the_campaign(cluster):
     assert killed and killed[0] < 16
     assert workers[1].wait(timeout=10) is not None
     assert rows == expected
+
+
+# --- addresses that are not a Dask scheduler (loopback only) --------------------------------
+class _Listener:
+    """A TCP listener on 127.0.0.1 that accepts and then stays silent, sends ``reply``, or
+    (``full``) never accepts, with its one-connection queue already taken: a connection to
+    it then waits like one to an unroutable address."""
+
+    def __init__(self, mode="silent", reply=b""):
+        import threading
+        self.sock = socket.socket()
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.listen(0 if mode == "full" else 8)
+        self.address = f"tcp://127.0.0.1:{self.sock.getsockname()[1]}"
+        self.held = []
+        if mode == "full":
+            self.held.append(socket.create_connection(self.sock.getsockname()))
+            return
+
+        def serve():
+            while True:
+                try:
+                    conn, _ = self.sock.accept()
+                except OSError:
+                    return
+                self.held.append(conn)
+                if reply:
+                    conn.sendall(reply)
+        threading.Thread(target=serve, daemon=True).start()
+
+    def close(self):
+        try:
+            self.sock.shutdown(socket.SHUT_RDWR)      # wakes the accept() waiting on it
+        except OSError:
+            pass
+        for s in self.held + [self.sock]:
+            s.close()
+
+
+def test_an_address_that_is_not_a_scheduler_is_one_line_within_the_connect_timeout(
+        monkeypatch, capsys):
+    import struct
+
+    import campaign.executor as executor
+    import cli.campaign
+
+    monkeypatch.setattr(executor, "CONNECT_TIMEOUT", 2.0)
+    # the address is checked before the mission is planned and its bathymetry loaded
+    monkeypatch.setattr(cli.campaign, "_setup", lambda *a: pytest.fail("planned first"))
+    cases = [(_Listener("silent"), "sent no Dask handshake within 2 s"),
+             (_Listener(reply=b"HTTP/1.1 400 Bad Request\r\n\r\n" * 4), "not the Dask protocol"),
+             (_Listener(reply=struct.pack("Q", 24) + b"\x93" * 24), "not the Dask handshake"),
+             (_Listener("full"), "no connection within 2 s")]
+    try:
+        for listener, message in cases:
+            started = time.monotonic()
+            code = main(["campaign", MISSION, QUERY, "--runs", "2", "--scheduler",
+                         listener.address])
+            took = time.monotonic() - started
+            err = capsys.readouterr().err
+            assert code == 2 and err.count("\n") == 1 and message in err, err
+            assert err.startswith(f"gozone: error: ") and listener.address in err
+            assert took < 2.0 + 1.5, (message, took)    # the timeout, and a busy machine
+        port = int(cases[0][0].address.rsplit(":", 1)[1])
+    finally:
+        for listener, _ in cases:
+            listener.close()
+    # nothing there any more: refused at once
+    assert main(["campaign", MISSION, QUERY, "--runs", "2", "--scheduler",
+                 f"127.0.0.1:{port}"]) == 2
+    assert "Connection refused" in capsys.readouterr().err
+    # discover checks it before it loads the bathymetry as well
+    import bathymetry
+    monkeypatch.setattr(bathymetry.Bathymetry, "load",
+                        classmethod(lambda *a, **k: pytest.fail("loaded first")))
+    garbage = _Listener(reply=b"\xff" * 64)
+    try:
+        assert main(["discover", str(ROOT / "examples" / "ty_colo_bathy.xyz"), "--scheduler",
+                     garbage.address]) == 2
+    finally:
+        garbage.close()
+    err = capsys.readouterr().err
+    assert "is not a dask scheduler" in err and err.count("\n") == 1
+
+
+def test_a_silent_listener_is_said_within_the_stated_connect_timeout(tmp_path):
+    from campaign.executor import CONNECT_TIMEOUT
+
+    listener = _Listener("silent")
+    try:
+        started = time.monotonic()
+        r = subprocess.run([sys.executable, "-m", "cli", "campaign", MISSION, QUERY, "--runs",
+                            "2", "--scheduler", listener.address], capture_output=True,
+                           text=True, cwd=str(tmp_path), timeout=120,
+                           env=dict(os.environ, PYTHONPATH=str(ROOT)))
+        took = time.monotonic() - started
+    finally:
+        listener.close()
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr == (f"gozone: error: {listener.address} is not a dask scheduler: it "
+                        f"accepted the connection but sent no Dask handshake within "
+                        f"{CONNECT_TIMEOUT:g} s\n")
+    # the timeout plus the interpreter's start-up (up to 10 s on a machine loaded 3x over)
+    assert CONNECT_TIMEOUT <= took < CONNECT_TIMEOUT + 10.0, took
+
+
+# --- a campaign stopped midway keeps its finished rows ---------------------------------------
+def _campaign_stopped(args, stop, at_least, cwd):
+    """Run ``gozone campaign ARGS`` in a subprocess with its stderr on a terminal (so that it
+    draws its progress bar), call ``stop(process)`` once the bar shows ``at_least`` runs
+    done, and return (exit code, stdout, stderr, runs done when stopped)."""
+    import pty
+    import re
+    import select
+
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([sys.executable, "-m", "cli", "campaign", *args], cwd=str(cwd),
+                            stdout=subprocess.PIPE, stderr=slave, start_new_session=True,
+                            env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    os.close(slave)
+    err, seen, stopped_at = b"", 0, None
+    deadline = time.monotonic() + 180
+    try:
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([master], [], [], 1.0)
+            if ready:
+                try:
+                    chunk = os.read(master, 65536)
+                except OSError:              # the terminal's other end closed: it exited
+                    break
+                if not chunk:
+                    break
+                err += chunk
+                counts = re.findall(rb"\] (\d+)/\d+ runs", err)
+                seen = int(counts[-1]) if counts else 0
+            if stopped_at is None and seen >= at_least:
+                stopped_at = seen
+                stop(proc)
+            if proc.poll() is not None and not ready:
+                break
+        out = proc.communicate(timeout=60)[0]
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        os.close(master)
+    assert stopped_at is not None, err.decode(errors="replace")[-2000:]
+    return proc.returncode, out.decode(), err.decode(errors="replace"), stopped_at
+
+
+def _rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.parametrize("sig, code, name, group, workers", [
+    (signal.SIGINT, 130, "SIGINT", True, 2),    # Ctrl-C: the whole process group, workers too
+    (signal.SIGTERM, 143, "SIGTERM", False, 1)])
+def test_an_interrupted_campaign_writes_its_finished_rows_and_says_they_are_partial(
+        tmp_path, sig, code, name, group, workers):
+    runs = 80            # batches of 4 or 8 runs: some back within seconds, most not
+    csv_path = tmp_path / "rows.csv"
+    rc, out, err, at = _campaign_stopped(
+        [MISSION, QUERY, "--runs", str(runs), "--seed", "3", "--noise", "0.05:0.3",
+         "--workers", str(workers), "-o", str(csv_path)],
+        lambda p: (os.killpg if group else os.kill)(p.pid, sig), 4, tmp_path)
+    assert rc == code, err[-2000:]
+    table = _rows(csv_path)
+    k = len(table)
+    assert at <= k < runs               # the rows seen done, and any that finished meanwhile
+    assert f"PARTIAL, {'interrupted' if group else 'terminated'} ({name}): {k} of {runs} runs" \
+        in out
+    assert f"success: " in out and f"/{k} = " in out
+    last = err.strip().splitlines()[-1]
+    assert last == (f"gozone: error: campaign {'interrupted' if group else 'terminated'} "
+                    f"({name}) after {k} of {runs} runs: the summary is partial; partial rows "
+                    f"in {csv_path}")
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err
+    # the rows kept are the runs' own: flown again here, the same outcome
+    setup = _setup()
+    spec = CampaignSpec(noise=(0.05, 0.3))
+    for row in (table[0], table[-1]):
+        again = fly(setup, spec.draw(3, int(row["run"])))
+        assert (row["status"], float(row["sim_time"])) == (again["status"], again["sim_time"])
+
+
+def test_a_scheduler_killed_mid_campaign_is_said_and_the_finished_rows_kept(tmp_path):
+    if not DASK.exists():
+        pytest.skip("no dask command line next to this Python")
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    scheduler = _start(["scheduler", "--host", "127.0.0.1", "--port", str(port),
+                        "--no-dashboard"])
+    worker = _start(["worker", address, "--nthreads", "1", "--no-dashboard",
+                     "--host", "127.0.0.1"])
+    csv_path = tmp_path / "rows.csv"
+    try:
+        _wait_workers(address, 1)
+        rc, out, err, at = _campaign_stopped(
+            [MISSION, QUERY, "--runs", "80", "--scheduler", address, "-o", str(csv_path)],
+            lambda p: os.killpg(scheduler.pid, signal.SIGKILL), 2, tmp_path)
+    finally:
+        _stop([worker, scheduler])
+    assert rc == 2, err[-2000:]
+    k = len(_rows(csv_path))
+    assert at <= k < 80
+    last = err.strip().splitlines()[-1]
+    assert last == (f"gozone: error: campaign stopped: the dask scheduler at {address} is gone "
+                    f"after {k} of 80 runs: the summary is partial; partial rows in "
+                    f"{csv_path}")
+    assert "worker" not in last and f"PARTIAL, stopped: the dask scheduler" in out
+
+
+def test_a_departed_worker_is_not_probed(cluster):
+    from distributed import Client
+
+    from campaign.executor import _check_workers
+
+    address, _ = cluster
+    with Client(address, timeout="10s", set_as_default=False) as client:
+        here = list(client.scheduler_info(n_workers=-1)["workers"])
+        gone = "tcp://127.0.0.1:9"          # listed when the probe began, gone since
+        started = time.monotonic()
+        assert _check_workers(client, 20.0, names=here + [gone]) == len(here)
+        assert time.monotonic() - started < 10.0     # not the probe's 20 s timeout
