@@ -12,8 +12,9 @@ import math
 import os
 import sys
 
-from .common import (EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, EXIT_USAGE, UsageError,
-                     add_executor_options, positive_int)
+from .common import (EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, EXIT_TERMINATED, EXIT_USAGE,
+                     Terminated, UsageError, add_executor_options, interrupted_code,
+                     positive_int)
 from .loading import load_bathymetry, validated_net
 
 
@@ -142,12 +143,8 @@ def _check_faults(spec) -> None:
                 raise UsageError(f"--fault {f}: {exc}") from None
 
 
-class _Terminated(BaseException):
-    """SIGTERM, raised in the main thread as Ctrl-C raises KeyboardInterrupt."""
-
-
 def _raise_terminated(signum, frame):
-    raise _Terminated()
+    raise Terminated()
 
 
 def cmd_campaign(args, out) -> int:
@@ -199,10 +196,10 @@ def cmd_campaign(args, out) -> int:
             where = ex.address if not ex.local else "local"
             run_campaign(setup, spec, args.runs, args.seed, ex, progress=show, rows=slots)
             flying = time.monotonic() - started - startup
-    except KeyboardInterrupt:
-        stopped = ("interrupted (SIGINT)", 130)
-    except _Terminated:
-        stopped = ("terminated (SIGTERM)", 143)
+    except KeyboardInterrupt as exc:      # Ctrl-C, or SIGTERM as Terminated
+        code = interrupted_code(exc)
+        stopped = ("terminated (SIGTERM)" if code == EXIT_TERMINATED
+                   else "interrupted (SIGINT)", code)
     except SchedulerLost as exc:
         stopped = (f"stopped: the dask scheduler at {exc.address} is gone", EXIT_USAGE)
     finally:
