@@ -112,11 +112,12 @@ class Report:
                 lines.append(f"  mission duration: {self.duration['min']:.1f} s to "
                              + ("unbounded" if hi is None else f"{hi:.1f} s"))
         if self.dead_transitions is None:
-            lines.append("  never fired: unknown (the search was cut short)")
+            lines.append("  can never fire: unknown (the search was cut short)")
         elif self.dead_transitions:
             shown = self.dead_transitions[:8]
             more = len(self.dead_transitions) - len(shown)
-            lines.append(f"  never fired: {' '.join(shown)}" + (f" (+{more} more)" if more else ""))
+            lines.append(f"  can never fire: {' '.join(shown)}"
+                         + (f" (+{more} more)" if more else ""))
         for d in self.defects:
             lines.append(f"  defect: {d.message}")
             if d.trace is not None:

@@ -104,7 +104,7 @@ class Plan:
 
     def table(self) -> str:
         """A readable table of the steps (the timeout column when the steps carry one)."""
-        head = ["#", "from", "to", "kind", "cycle", "lap", "heading", "until", "cost s"]
+        head = ["#", "from", "to", "kind", "cycle", "lap", "heading", "until", "est. s"]
         timed = any(s.timeout is not None for s in self.steps)
         if timed:
             head.append("timeout s")
@@ -124,10 +124,15 @@ class Plan:
                              for k, (c, w) in enumerate(zip(r, widths))).rstrip()
 
         out = [f"plan for: {self.query}",
-               f"start {self.start}, {len(self.steps)} steps, cost {self.cost:.1f} s"
+               f"start {self.start}, {len(self.steps)} steps, estimated {self.cost:.1f} s"
                + ("" if self.optimal else " (heuristic order: not proven optimal)"), ""]
         if rows:
             out += [line(head), line(["-" * w for w in widths])] + [line(r) for r in rows]
+            # the cost the planner minimises, not what the vehicle will take: a leg ends on
+            # its isobath or its time, whatever the straight distance
+            out.append("")
+            out.append("est. s: the planner's cost (zone-to-zone distance / speed, or the step's "
+                       "cost:), not the leg's duration")
         else:
             out.append("(already there: no step to take)")
         out.append("")
@@ -152,7 +157,7 @@ def format_until(until: Until) -> str:
 
     >>> from reasoning.mission import Crosses, ElapsedAs
     >>> format_until(Crosses(1.5, "deeper")), format_until(ElapsedAs(("b1", "c1")))
-    ('isobath 1.5 m deeper', 'as long as b1->c1')
+    ('to the 1.5 m isobath, going deeper', 'as long as b1->c1')
     """
     d = until_to_dict(until)
     if "elapsed" in d:
@@ -161,4 +166,6 @@ def format_until(until: Until) -> str:
         a, b = d["elapsed_as"]
         extra = f" (else {d['default']:g} s)" if "default" in d else ""
         return f"as long as {a}->{b}{extra}"
-    return f"isobath {d['crosses']:g} m" + (f" {d['going']}" if "going" in d else "")
+    # "isobath 1.5 m deeper" read as "1.5 m deeper than now": name the isobath, then the way
+    return f"to the {d['crosses']:g} m isobath" + (f", going {d['going']}" if "going" in d
+                                                    else "")
