@@ -760,16 +760,20 @@ def _linger(args, view, ended: bool = True) -> None:
     to read the final report and fetch the log; then stop the servers."""
     if view is None or view.live is None:
         return
+    previous = _sigterm_interrupts() if ended and args.linger > 0 else None
     try:
+        sys.stdout.flush()  # the report is out before the wait, whatever ends it
         if ended and args.linger > 0:
             print(f"live: the mission is over; the station stays up {args.linger:g} s "
                   "(Ctrl-C leaves now)", file=sys.stderr if args.json else sys.stdout,
                   flush=True)
             time.sleep(args.linger)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM ends the wait: the exit code is the run's
         pass
     finally:
         view.live.stop()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def live_address(text: str):

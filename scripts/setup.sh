@@ -7,13 +7,22 @@ cd "$(dirname "$0")/.."
 log() { echo "setup: $*" >&2; }
 as_root() { if [ "$(id -u)" = 0 ]; then "$@"; else sudo "$@"; fi; }
 
-# System packages the project uses beyond Python: graphviz renders the mission nets as SVG.
+# System packages the project uses beyond Python: graphviz renders the mission nets as SVG;
+# chromium is the real browser the ground station's tests drive through Playwright (Playwright
+# cannot download its own browsers at sea, nor on a machine without internet).
 need=()
 command -v dot >/dev/null 2>&1 || need+=(graphviz)
 if [ ${#need[@]} -gt 0 ] && command -v apt-get >/dev/null 2>&1; then
   log "installing ${need[*]} with apt-get"
   as_root apt-get update -qq >&2 || true
   as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${need[@]}" >&2
+fi
+# Best effort: without a browser the station's browser tests skip, saying so.
+if ! command -v chromium >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1; then
+  log "installing chromium with apt-get (the ground station's browser tests)"
+  { as_root apt-get update -qq >&2 || true
+    as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium >&2
+  } || log "chromium could not be installed: tests/test_station_browser.py will skip"
 fi
 
 swibin=$(bash scripts/setup-swipl.sh)

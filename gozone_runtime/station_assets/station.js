@@ -115,8 +115,14 @@ function drawNet() {   // the step places in order, the token where the marking 
     const next = chain[i + 1];
     if (next) {
       const [x2, y2] = pos[next.id];
-      svg += `<line x1="${x + r}" y1="${y}" x2="${x2 - r}" y2="${y2}" stroke="#555"/>`;
-      svg += `<rect x="${(x + x2) / 2 - 2}" y="${(y + y2) / 2 - 8}" width="4" height="16" fill="#333"/>`;
+      if (y2 === y) {
+        svg += `<line x1="${x + r}" y1="${y}" x2="${x2 - r}" y2="${y2}" stroke="#555"/>`;
+        svg += `<rect x="${(x + x2) / 2 - 2}" y="${y - 8}" width="4" height="16" fill="#333"/>`;
+      } else {   // the chain wraps: down the right side, back along the gap between rows
+        const mid = (y + y2) / 2 - 4, right = x + r + 10, left = x2 - r - 10;
+        svg += `<polyline points="${x + r},${y} ${right},${y} ${right},${mid} ${left},${mid} ${left},${y2} ${x2 - r},${y2}" fill="none" stroke="#555"/>`;
+        svg += `<rect x="${right - 8}" y="${mid - 2}" width="16" height="4" fill="#333"/>`;
+      }
     }
   });
   for (const p of places) {
