@@ -428,25 +428,33 @@ def _run_folaga(args, out, journal) -> int:
 
 def _report_run(out, args, name, result, sup, first, vehicle_events, resumed_from, journal,
                 own_events=()) -> int:
-    """Print what a run on a real vehicle did; the exit code."""
+    """Print what a run on a real vehicle did; the exit code.
+
+    The vehicle's stamps are its own clock (ROS time, often seconds since 1970): the text
+    shows them as seconds since the run's first observation, and that start once."""
     mission_time = result.sim_time - first[0] - sup.paused_total if first else 0.0
+    cause = getattr(result, "cause", None)
     if args.json:
         out.json({"status": result.status, "vehicle": name, "mission_time": mission_time,
                   "paused": sup.paused_total, "wall_time": result.wall_time,
+                  "cause": cause, "started": first[0] if first else None,
                   "fired": result.fired, "events": result.events,
                   "vehicle_events": list(vehicle_events), "observations": result.observations,
                   "resumed_from": resumed_from, "journal": journal})
     else:
+        t0 = first[0] if first else 0.0
+        clock = "ROS time" if name == "folaga" else "host clock"
         out.text(f"{result.status} after {mission_time:.1f} s of mission time "
                  f"({sup.paused_total:.1f} s paused, {result.wall_time:.1f} s wall), "
-                 f"{len(result.fired)} firings")
+                 f"{len(result.fired)} firings" + (f"; cause: {cause}" if cause else ""))
+        out.text(f"times below: seconds since the first observation, at {clock} {t0:.1f}")
         for f in result.fired:
-            out.text(f"  {f['t']:.1f}  {f['transition']}  (step {f['step']}) -> {f['to']}")
+            out.text(f"  {f['t'] - t0:8.1f}  {f['transition']}  (step {f['step']}) -> {f['to']}")
         for e in vehicle_events:
-            out.text(f"vehicle at {e['t']:.1f} s: {e['kind']}: {e['message']}")
+            out.text(f"vehicle at {e['t'] - t0:.1f} s: {e['kind']}: {e['message']}")
         for e in result.events:
             if not e["kind"].startswith(own_events or ("\0",)):
-                out.text(f"event at {e['t']:.1f} s: {e['kind']}: {e['message']}")
+                out.text(f"event at {e['t'] - t0:.1f} s: {e['kind']}: {e['message']}")
         out.text(f"journal: {journal}")
     return EXIT_OK if result.status == "done" else EXIT_NEGATIVE
 

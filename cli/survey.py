@@ -509,12 +509,21 @@ def _print(out, args, found, isobaths, written) -> None:
                      "(--headings, --lattice)")
         return
     out.text("")
-    out.text("cycle  isobath  headings            lap factor  capture m  perimeter m  lap s")
-    out.text("-----  -------  ------------------  ----------  ---------  -----------  -----")
+    # a lap's seconds are the perimeter at --speed: a column of their own only when they
+    # differ from the perimeter's metres (at 1 m/s they are the same numbers)
+    timed = args.speed != 1.0
+    out.text("cycle  isobath  headings            lap factor  capture m  perimeter m"
+             + (f"  lap s at {args.speed:g} m/s" if timed else ""))
+    out.text("-----  -------  ------------------  ----------  ---------  -----------"
+             + ("  " + "-" * len(f"lap s at {args.speed:g} m/s") if timed else ""))
     for c in cycles:
         heads = ",".join(f"{h:g}" for h in c.headings)
+        lap = f"  {c.period(args.speed):>{len(f'lap s at {args.speed:g} m/s')}.0f}" \
+            if timed else ""
         out.text(f"{c.id:<5}  {c.isobath:>7g}  {heads:<18}  {c.lap_factor:>10.3f}  "
-                 f"{c.capture_radius:>9.1f}  {c.perimeter:>11.0f}  {c.period(args.speed):>5.0f}")
+                 f"{c.capture_radius:>9.1f}  {c.perimeter:>11.0f}{lap}")
+    if not timed:
+        out.text("(at --speed 1 m/s a lap takes as many seconds as its perimeter has metres)")
     for c in found["dropped"]:
         out.text(f"dropped {c.id}: no transition joins it to the others")
     for r in late:

@@ -323,3 +323,39 @@ def test_riptide_without_the_moos_tools_names_the_missing_tool(tmp_path, monkeyp
     line = one_error_line(capsys.readouterr().err, "uXMS")
     assert "MOOSDB" not in line
     assert not (tmp_path / "j").exists()
+
+
+# --- item 15: a real vehicle's report speaks in mission seconds and says why it stopped -------
+def test_a_vehicle_runs_report_times_from_its_start_and_its_cause(capsys):
+    from types import SimpleNamespace
+
+    from cli.common import Output
+    from cli.flight import _report_run
+
+    t0 = 1797862037.25  # a ROS time: seconds since 1970
+    result = SimpleNamespace(status="aborted", cause="compass_lost", sim_time=t0 + 130.0,
+                             wall_time=131.0, observations=260, events=[
+                                 {"t": t0 + 125.0, "kind": "compass_lost", "message": "quiet"}],
+                             fired=[{"t": t0 + 60.5, "transition": "arrive_01", "step": 1,
+                                     "to": "b1"},
+                                    {"t": t0 + 125.0, "transition": "abort_02", "step": 2,
+                                     "to": "abort"}])
+    sup = SimpleNamespace(paused_total=10.0)
+    args = SimpleNamespace(json=False)
+    vehicle_events = [{"t": t0 + 124.0, "kind": "compass_silent", "message": "2 s"}]
+    out = Output(sys.stdout)
+    code = _report_run(out, args, "folaga", result, sup, [t0], vehicle_events, None, "j")
+    text = capsys.readouterr().out
+    assert code == 1
+    first = text.splitlines()[0]
+    assert first.startswith("aborted after 120.0 s of mission time") and \
+        first.endswith("; cause: compass_lost"), first
+    assert f"ROS time {t0:.1f}" in text
+    assert "    60.5  arrive_01  (step 1) -> b1" in text
+    assert "vehicle at 124.0 s: compass_silent" in text
+    assert "event at 125.0 s: compass_lost" in text
+    assert "17978620" not in text.replace(f"{t0:.1f}", "")  # no raw stamp anywhere else
+    code = _report_run(out, SimpleNamespace(json=True), "folaga", result, sup, [t0],
+                       vehicle_events, None, "j")
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["cause"] == "compass_lost" and doc["fired"][0]["t"] == t0 + 60.5
