@@ -144,7 +144,9 @@ class CampaignSpec:
     noise : echosounder noise, m
     dropout, spikes : probabilities of a missing and of a spike reading
     current_speed : m/s; current_dir : direction the current flows to, nautical degrees
-    offset : distance of the start from the start zone, m (bearing uniform)
+    offset : distance of the start from the start zone, m
+    offset_bearing : the start's bearing from the start zone, nautical degrees (default
+        uniform)
     models : vehicle models (kinematic, folaga)
     faults : :class:`FaultRange` each run gets, times drawn
     """
@@ -155,6 +157,7 @@ class CampaignSpec:
     current_speed: Tuple[float, float] = (0.0, 0.0)
     current_dir: Tuple[float, float] = (0.0, 360.0)
     offset: Tuple[float, float] = (0.0, 0.0)
+    offset_bearing: Tuple[float, float] = (0.0, 360.0)
     models: Tuple[str, ...] = ("kinematic",)
     faults: Tuple[FaultRange, ...] = ()
 
@@ -174,7 +177,7 @@ class CampaignSpec:
         speed = _between(self.current_speed, u[3])
         direction = _between(self.current_dir, u[4]) % 360.0
         radius = _between(self.offset, u[5])
-        bearing = 360.0 * u[6]
+        bearing = _between(self.offset_bearing, u[6]) % 360.0  # (0, 360): 360 u, as before
         model = self.models[min(len(self.models) - 1, int(u[7] * len(self.models)))]
         a, b = math.radians(direction), math.radians(bearing)
         return {

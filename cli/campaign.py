@@ -13,7 +13,7 @@ import os
 import sys
 
 from .common import (EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, EXIT_TERMINATED, EXIT_USAGE,
-                     Terminated, UsageError, add_executor_options, interrupted_code,
+                     Terminated, UsageError, add_executor_options, interrupted_code, pair,
                      positive_int)
 from .loading import load_bathymetry, validated_net
 
@@ -35,6 +35,55 @@ def _models(text: str) -> tuple:
         raise argparse.ArgumentTypeError(f"expected kinematic, folaga or kinematic,folaga, "
                                          f"got {text!r}")
     return names
+
+
+def _offset(text: str):
+    """``--offset``: a vector ``E,N`` as simulate's, or (the old spelling of
+    ``--offset-distance``) a distance range ``A:B``; tagged ``("vector", (e, n))`` or
+    ``("distance", (a, b))``."""
+    if "," in text:
+        return ("vector", pair(text))
+    return ("distance", _range_type("--offset")(text))
+
+
+def conditions(args) -> dict:
+    """The CampaignSpec fields of the current and the start offset, from either spelling.
+
+    Raises
+    ------
+    UsageError
+        A vector and a polar form of the same condition given together.
+    """
+    polar_current = args.current_speed is not None or args.current_dir is not None
+    if args.current is not None and polar_current:
+        raise UsageError("give the current as --current E,N or as --current-speed and "
+                         "--current-dir, not both")
+    if args.current is not None:
+        e, n = args.current
+        speed = math.hypot(e, n)
+        direction = math.degrees(math.atan2(e, n)) % 360.0 if speed > 0 else 0.0
+        current = {"current_speed": (speed, speed), "current_dir": (direction, direction)}
+    else:
+        current = {"current_speed": args.current_speed or (0.0, 0.0),
+                   "current_dir": args.current_dir or (0.0, 360.0)}
+    kind, value = args.offset if args.offset is not None else (None, None)
+    polar_offset = args.offset_distance is not None or args.offset_bearing is not None
+    if kind == "vector":
+        if polar_offset:
+            raise UsageError("give the start offset as --offset E,N or as --offset-distance "
+                             "and --offset-bearing, not both")
+        e, n = value
+        r = math.hypot(e, n)
+        b = math.degrees(math.atan2(e, n)) % 360.0 if r > 0 else 0.0
+        offset = {"offset": (r, r), "offset_bearing": (b, b)}
+    else:
+        if kind == "distance" and args.offset_distance is not None:
+            raise UsageError("--offset A:B is the old spelling of --offset-distance A:B: give "
+                             "one of them")
+        offset = {"offset": value if kind == "distance" else
+                  (args.offset_distance or (0.0, 0.0)),
+                  "offset_bearing": args.offset_bearing or (0.0, 360.0)}
+    return {**current, **offset}
 
 
 def _fault(text: str):
@@ -65,13 +114,27 @@ def register(sub) -> None:
                    metavar="A:B", help="probability of a missing reading")
     c.add_argument("--spikes", type=_range_type("--spikes", hi=1.0), default=(0.0, 0.0),
                    metavar="A:B", help="probability of a spike reading")
-    c.add_argument("--current-speed", type=_range_type("--current-speed"), default=(0.0, 0.0),
-                   metavar="A:B", help="current speed, m/s")
+    # the names simulate uses (--current E,N, --offset E,N) mean what they mean there; the
+    # polar forms draw ranges (--offset A:B, a distance, is the old spelling of
+    # --offset-distance)
+    c.add_argument("--current", type=pair, metavar="E,N",
+                   help="a constant current, m/s east and north, as in simulate (instead of "
+                        "--current-speed and --current-dir)")
+    c.add_argument("--current-speed", type=_range_type("--current-speed"), metavar="A:B",
+                   help="current speed, m/s (default 0)")
     c.add_argument("--current-dir", type=_range_type("--current-dir", lo=-360.0, hi=360.0),
-                   default=(0.0, 360.0), metavar="A:B",
+                   metavar="A:B",
                    help="direction the current flows to, degrees (default 0:360)")
-    c.add_argument("--offset", type=_range_type("--offset"), default=(0.0, 0.0), metavar="A:B",
-                   help="start this many metres from the start zone, in a uniform bearing")
+    c.add_argument("--offset", type=_offset, metavar="E,N",
+                   help="start this many metres east, north of the start zone, as in simulate "
+                        "(the old form A:B is --offset-distance A:B)")
+    c.add_argument("--offset-distance", type=_range_type("--offset-distance"), metavar="A:B",
+                   help="start this many metres from the start zone (default 0), at "
+                        "--offset-bearing")
+    c.add_argument("--offset-bearing", type=_range_type("--offset-bearing", lo=-360.0,
+                                                        hi=360.0),
+                   metavar="A:B", help="bearing of the start from the start zone, degrees "
+                                       "(default 0:360)")
     c.add_argument("--model", type=_models, default=("kinematic",),
                    metavar="kinematic|folaga|kinematic,folaga",
                    help="vehicle model, drawn among those listed (default kinematic)")
@@ -156,8 +219,7 @@ def cmd_campaign(args, out) -> int:
     from campaign.flights import CampaignSpec, progress_bar, run_campaign, summarize, write_rows
 
     spec = CampaignSpec(noise=args.noise, dropout=args.dropout, spikes=args.spikes,
-                        current_speed=args.current_speed, current_dir=args.current_dir,
-                        offset=args.offset, models=args.model, faults=tuple(args.fault))
+                        models=args.model, faults=tuple(args.fault), **conditions(args))
     _check_faults(spec)
     if args.scheduler:      # before the planning and the bathymetry: said within seconds
         args.scheduler = check_scheduler(args.scheduler)

@@ -113,8 +113,14 @@ def _sim_options(c) -> None:
                    help="probability of a missing reading")
     c.add_argument("--spikes", type=fraction, default=0.0, metavar="P",
                    help="probability of a spike reading")
-    c.add_argument("--current", type=pair, default=(0.0, 0.0), metavar="E,N",
-                   help="constant current, m/s east and north")
+    c.add_argument("--current", type=pair, metavar="E,N",
+                   help="constant current, m/s east and north (default 0,0)")
+    c.add_argument("--current-speed", type=non_negative, metavar="S",
+                   help="the current as campaign names it: S m/s, flowing to --current-dir "
+                        "(instead of --current)")
+    c.add_argument("--current-dir", type=float, metavar="DEG",
+                   help="direction the current flows to, nautical degrees (with "
+                        "--current-speed; default 0)")
     c.add_argument("--offset", type=pair, default=(0.0, 0.0), metavar="E,N",
                    help="start this many metres east, north of the start zone")
     c.add_argument("--model", choices=["kinematic", "folaga"], default="kinematic",
@@ -128,16 +134,32 @@ def _sim_options(c) -> None:
                         "or for ever), clock@T:S (the vehicle's clock jumps by S s)")
 
 
+def current_vector(args) -> tuple:
+    """The current (east, north) m/s, from ``--current E,N`` or ``--current-speed S
+    --current-dir D`` (campaign's names)."""
+    polar = args.current_speed is not None or args.current_dir is not None
+    if polar and args.current is not None:
+        raise UsageError("give the current as --current E,N or as --current-speed and "
+                         "--current-dir, not both")
+    if not polar:
+        return args.current or (0.0, 0.0)
+    if not math.isfinite(args.current_dir or 0.0):
+        raise UsageError(f"--current-dir: expected a finite number, got {args.current_dir}")
+    speed, a = args.current_speed or 0.0, math.radians(args.current_dir or 0.0)
+    return (speed * math.sin(a), speed * math.cos(a))
+
+
 def _simulation(args, out, journal=None, resume=False, pace=None):
     from gozone_runtime.simulate import SimOptions, simulate
 
+    current = current_vector(args)  # a bad pair of options said before the planning
     found = validated_net(args, out)
     if found is None:
         return None
     mission, plan, net = found
     bathy = load_bathymetry(args, mission)
     options = SimOptions(model=args.model, seed=args.seed, noise=args.noise,
-                         dropout=args.dropout, spikes=args.spikes, current=args.current,
+                         dropout=args.dropout, spikes=args.spikes, current=current,
                          offset=args.offset, faults=tuple(args.fault),
                          params=folaga_params(args))
     z = mission.zones[plan.start]

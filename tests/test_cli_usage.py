@@ -359,3 +359,43 @@ def test_a_vehicle_runs_report_times_from_its_start_and_its_cause(capsys):
                        vehicle_events, None, "j")
     doc = json.loads(capsys.readouterr().out)
     assert doc["cause"] == "compass_lost" and doc["fired"][0]["t"] == t0 + 60.5
+
+
+def test_campaign_and_simulate_name_the_current_and_the_offset_alike():
+    from campaign.flights import CampaignSpec
+    from cli.campaign import conditions
+    from cli.flight import current_vector
+
+    def spec(*argv):
+        args = parse("campaign", TY_COLO, "reach c2", "--runs", "2", *argv)
+        return CampaignSpec(**conditions(args))
+
+    # simulate's vector spellings, fixed for every run
+    drawn = spec("--current", "-0.05,0", "--offset", "-3,4").draw(1, 0)
+    assert drawn["current_east"] == pytest.approx(-0.05) and \
+        drawn["current_north"] == pytest.approx(0.0, abs=1e-12)
+    assert drawn["offset_east"] == pytest.approx(-3.0) and \
+        drawn["offset_north"] == pytest.approx(4.0)
+    # the old spelling --offset A:B is --offset-distance A:B, draw for draw
+    for run in range(5):
+        assert spec("--offset", "2:5").draw(3, run) == \
+            spec("--offset-distance", "2:5").draw(3, run)
+    r = spec("--offset-distance", "5", "--offset-bearing", "90").draw(3, 0)
+    assert r["offset_east"] == pytest.approx(5.0) and abs(r["offset_north"]) < 1e-9
+    # the defaults draw what they drew before the new names (bearing uniform, no current)
+    plain = spec().draw(4, 2)
+    assert plain == CampaignSpec().draw(4, 2)
+    for both in (["--current", "0.1,0", "--current-speed", "0.1"],
+                 ["--offset", "1,1", "--offset-distance", "2"],
+                 ["--offset", "1:2", "--offset-distance", "2"]):
+        with pytest.raises(UsageError):
+            conditions(parse("campaign", TY_COLO, "reach c2", "--runs", "2", *both))
+    # simulate knows campaign's polar names too
+    args = parse("simulate", TY_COLO, "reach c2", "--current-speed", "0.05",
+                 "--current-dir", "270")
+    e, n = current_vector(args)
+    assert e == pytest.approx(-0.05) and n == pytest.approx(0.0, abs=1e-12)
+    assert current_vector(parse("simulate", TY_COLO, "reach c2")) == (0.0, 0.0)
+    with pytest.raises(UsageError):
+        current_vector(parse("simulate", TY_COLO, "reach c2", "--current", "1,0",
+                             "--current-dir", "90"))
