@@ -24,8 +24,9 @@ observation and the track at every observation. Message times are the run's own 
 simulator's true time, a real vehicle's host time) from the wall-clock time of the start, so a
 log's timeline reads as a date in Foxglove; the messages carry the vehicle's clock ``t``.
 
-The possible-positions set comes from a ``where`` callable (``where(step, supervisor) -> dict``),
-so the proof in the world plugs in here; :func:`step_extent` is what a plan alone can say.
+The possible-positions set comes from a ``where`` callable (``where(step, supervisor) -> dict``):
+:func:`world_where` gives the proof in the world's cells, :func:`step_extent` what a plan alone
+can say (a box, not a proof).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ import threading
 import time as _time
 from typing import Callable, Iterable, Optional, Protocol
 
-__all__ = ["Telemetry", "Sink", "CHANNELS", "SCHEMAS", "step_extent"]
+__all__ = ["Telemetry", "Sink", "CHANNELS", "SCHEMAS", "step_extent", "world_where"]
 
 _NUM = {"type": ["number", "null"]}
 _STR = {"type": ["string", "null"]}
@@ -121,6 +122,39 @@ def step_extent(plan, mission) -> Callable:
         ring = [[e0, n0], [e1, n0], [e1, n1], [e0, n1], [e0, n0]]
         return {"source": "plan", "proved": False, "extent": [[e0, n0], [e1, n1]],
                 "cells": [], "cell_size": None,
+                "polygon": {"type": "Polygon", "coordinates": [ring]}}
+    return where
+
+
+#: The most cells a ``/gozone/where`` message lists (beyond: the extent and the polygon only).
+MAX_CELLS = 20000
+
+
+def world_where(proof, fallback: Optional[Callable] = None) -> Callable:
+    """A ``where`` callable from the proof in the world (:func:`petri.world.prove_world`):
+    the step's raster of possible cells, its extent and the extent's polygon, ``source``
+    ``world`` and ``proved`` true (a guaranteed over-approximation under the mission's
+    ``safety.errors``). Steps the proof did not reach (it stops at an unsafe step) go to
+    ``fallback`` (e.g. :func:`step_extent`)."""
+    import numpy as np
+
+    raster = proof.raster
+    by_step = {sw.step: sw for sw in proof.steps}
+
+    def where(step: Optional[int], supervisor) -> Optional[dict]:
+        sw = by_step.get(step)
+        if sw is None or sw.cells is None or sw.extent is None:
+            return fallback(step, supervisor) if fallback is not None else None
+        (e0, n0), (e1, n1) = ((float(a), float(b)) for a, b in sw.extent)
+        rows, cols = np.nonzero(sw.cells)
+        dx, dy = raster.cell
+        cells = []
+        if len(rows) <= MAX_CELLS:
+            cells = [[round(raster.x0 + i * dx, 3), round(raster.y0 + j * dy, 3)]
+                     for j, i in zip(rows.tolist(), cols.tolist())]
+        ring = [[e0, n0], [e1, n0], [e1, n1], [e0, n1], [e0, n0]]
+        return {"source": "world", "proved": True, "extent": [[e0, n0], [e1, n1]],
+                "cells": cells, "cell_size": float(dx),
                 "polygon": {"type": "Polygon", "coordinates": [ring]}}
     return where
 

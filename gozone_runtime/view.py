@@ -62,6 +62,23 @@ def _jsonable(value):
         return str(value)
 
 
+def _world(plan, mission, bathymetry, fallback):
+    """The possible-positions sets of the proof in the world on ``bathymetry``; ``fallback``
+    when the proof cannot run here (it names what it could not do in no verdict: the view
+    only draws)."""
+    try:
+        from petri.world import prove_world
+    except ImportError:  # an older tree without the proof
+        return fallback
+    try:
+        proof = prove_world(plan, bathymetry, mission=mission,
+                            zones={z: (v.east, v.north) for z, v in mission.zones.items()})
+    except Exception:  # noqa: BLE001 - the view shows the plan's boxes instead; validate
+        return fallback  # is where the proof's own errors are reported
+    from .telemetry import world_where
+    return world_where(proof, fallback)
+
+
 def open_view(net, plan, mission, *, mission_path=None, bathymetry=None, bathymetry_path=None,
               mcap_path=None, live: Optional[tuple] = None, token: Optional[str] = None,
               seed=None, options: Optional[dict] = None, where=None,
@@ -84,7 +101,9 @@ def open_view(net, plan, mission, *, mission_path=None, bathymetry=None, bathyme
         The log's metadata (``gozone``: version, seed, options as JSON, the sensors the
         supervisor watches: a replay watches the same).
     where : callable, optional
-        The possible-positions set (default :func:`~gozone_runtime.telemetry.step_extent`).
+        The possible-positions set (default: the proof in the world's cells when there is a
+        bathymetry, :func:`~gozone_runtime.telemetry.world_where`, and for the steps it did
+        not reach :func:`~gozone_runtime.telemetry.step_extent`).
 
     Raises
     ------
@@ -102,7 +121,11 @@ def open_view(net, plan, mission, *, mission_path=None, bathymetry=None, bathyme
                                "options": _jsonable(options or {})}}
             sinks.append(McapLog(mcap_path, meta, run_attachments(mission_path, plan, net,
                                                                   bathymetry_path)))
-        tele = Telemetry(net, plan, sinks, where=where or step_extent(plan, mission))
+        if where is None:
+            where = step_extent(plan, mission)
+            if bathymetry is not None:
+                where = _world(plan, mission, bathymetry, where)
+        tele = Telemetry(net, plan, sinks, where=where)
         if live is not None:
             from .live import LiveServer
             server = LiveServer(live[0], live[1], tele, token=token, mission=mission,

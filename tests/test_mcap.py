@@ -258,3 +258,49 @@ def test_mcap_log_closes_as_a_complete_file(tmp_path, mission_net):
     rec = read_log(path)
     assert rec.cut is None and len(rec.topic("/gozone/observation")) == 5
     assert rec.topic("/gozone/events")[-1]["kind"] == "end"
+
+
+class Recorder:
+    """A sink that keeps every message with the supervisor's step when it was sent."""
+
+    def __init__(self, telemetry):
+        self.telemetry, self.messages = telemetry, []
+
+    def publish(self, topic, log_time, message):
+        self.messages.append((topic, self.telemetry.supervisor.step_number, message))
+
+    def close(self):
+        pass
+
+
+def test_where_is_the_world_proofs_set_and_holds_the_track(mission_net):
+    """The published cells of each proved step hold every true position of that step (the
+    simulator flies within the mission's error bounds: compass noise 0.5 deg, no current)."""
+    import math
+    mission, plan, net, bathy = mission_net
+    tele = open_view(net, plan, mission, bathymetry=bathy)
+    rec = Recorder(tele)
+    tele.sinks.append(rec)
+    z = mission.zones[plan.start]
+    rep = simulate(net, (z.east, z.north), bathy, SimOptions(seed=3), telemetry=tele)
+    tele.end(rep.status, rep.cause)
+    wheres = {m["step"]: m for t, _, m in rec.messages if t == "/gozone/where"}
+    proved = {k: w for k, w in wheres.items() if w["source"] == "world"}
+    assert proved and all(w["proved"] and w["cells"] for w in proved.values())
+    assert all(not w["proved"] for k, w in wheres.items() if k not in proved)
+    size = next(iter(proved.values()))["cell_size"]
+    sets = {k: {(round(e / size), round(n / size)) for e, n in w["cells"]}
+            for k, w in proved.items()}
+    checked = 0
+    previous = None
+    for topic, step, m in rec.messages:
+        if topic != "/gozone/track":
+            continue
+        key = (math.floor(m["east"] / size + 1e-9), math.floor(m["north"] / size + 1e-9))
+        # the observation that fires belongs to the step it ends as well as the next one
+        inside = [k for k in (step, previous) if k in sets and key in sets[k]]
+        if step in sets or previous in sets:
+            assert inside, (step, m)
+            checked += 1
+        previous = step
+    assert checked > 100

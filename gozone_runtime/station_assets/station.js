@@ -70,7 +70,11 @@ function drawMap() {
     g.beginPath(); g.moveTo(view.px(a[0]), view.py(a[1])); g.lineTo(view.px(b[0]), view.py(b[1])); g.stroke();
   });
   g.setLineDash([]);
-  if (where && where.polygon) {  // the possible-positions set
+  if (where && where.cells && where.cells.length) {  // the proof's cells: where it can be
+    g.fillStyle = "rgba(255, 183, 3, 0.45)";
+    const c = where.cell_size, w = Math.max(1, view.k * c);
+    for (const [e, n] of where.cells) g.fillRect(view.px(e), view.py(n + c), w, w);
+  } else if (where && where.polygon) {  // a box around the step: no proof
     g.fillStyle = "rgba(255, 183, 3, 0.35)"; g.strokeStyle = "#fb8500"; g.lineWidth = 1;
     for (const ring of where.polygon.coordinates) {
       g.beginPath();
