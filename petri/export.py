@@ -71,11 +71,16 @@ def tina_text(net: MissionNet) -> str:
     time (TINA's grammar takes unsigned integer bounds): the time unit, ``10**-k`` s, is said
     in a comment, and so is an outward rounding when the bounds are finer than a millisecond.
 
+    The net written is the one validation proves, :meth:`MissionNet.observed`: with a
+    control period, each time-driven transition's firing waits in ``<id>_pending`` for
+    ``settle_<id>`` (``[0, P]``), the next observation.
+
     Raises
     ------
     ExportError
         For an empty interval (earliest after latest), which TINA cannot express.
     """
+    net = net.observed()
     for t in net.transitions.values():
         lo, hi = t.interval
         if lo > hi or lo < 0 or not math.isfinite(lo):
@@ -86,6 +91,9 @@ def tina_text(net: MissionNet) -> str:
     unit = "1 s" if k == 0 else f"{10.0 ** -k:g} s"
     lines = [f"# Go-Zone mission net {net.name}: time unit {unit} "
              f"(interval bounds are integers of that unit)"]
+    if net.control_period > 0:
+        lines.append(f"# control period {net.control_period:g} s: a timed firing takes effect "
+                     "at the next observation (settle_* transitions)")
     if rounded:
         lines.append("# bounds finer than that unit were rounded outward (earliest down, "
                      "latest up)")

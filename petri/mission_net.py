@@ -53,28 +53,38 @@ validation reports as a deadlock before ``done``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Optional
 
-from reasoning.mission import Crosses, Elapsed, ElapsedAs, Mission, Safety
+from reasoning.mission import (DEFAULT_CONTROL_PERIOD, Crosses, Elapsed, ElapsedAs, Mission,
+                               Safety)
 from reasoning.plan import Plan, PlanStep
 
+from .durations import latest_done
 from .guards import (Action, AfterElapsed, AfterMeasured, Finish, Guard, IsobathCrossing,
                      MissionTime, NearSide, SafeAbort, SensorLost, Shallow, Steer, Timeout,
                      action_from_dict, guard_from_dict, measure_name)
 from .ptnet import PtNet
 
 __all__ = ["NetPlace", "NetTransition", "MissionNet", "build_mission_net", "MIN_EXPECTED",
-           "AUX_ROLES", "MissionNetError"]
+           "AUX_ROLES", "MissionNetError", "ENDURANCE_FACTOR"]
 
 MIN_EXPECTED = 1.0  # seconds: the least expected duration a step is given (zero-length steps)
-#: Roles of the places that hold clocks rather than the vehicle's step.
+#: The default endurance budget: this many times the validated latest done time.
+ENDURANCE_FACTOR = 1.2
+
+
 class MissionNetError(ValueError):
     """A net that claims to be a Go-Zone mission net (its PNML carries gozone tool data) but
     is not one this program builds or runs: bad input, not a bug."""
 
 
-AUX_ROLES = frozenset({"clock", "late", "endurance", "overdue"})
+#: Roles of the places that hold clocks rather than the vehicle's step (``pending``: a
+#: time-driven firing waiting for the next observation, in :meth:`MissionNet.observed`).
+AUX_ROLES = frozenset({"clock", "late", "endurance", "overdue", "pending"})
+
+#: Guards whose transition fires at a due time, so at the first observation after it.
+_TIMED_GUARDS = (AfterElapsed, AfterMeasured, Timeout, MissionTime)
 
 
 @dataclass(frozen=True)
@@ -146,6 +156,8 @@ class MissionNet:
     goal: str = "done"
     abort: str = "abort"
     safety: dict = field(default_factory=dict)  # sensor_timeout, min_depth, max_duration
+    #: s, the longest time between two observations (0: the supervisor sees every instant)
+    control_period: float = 0.0
 
     # --- structure ----------------------------------------------------------------------
     def add_place(self, place: NetPlace) -> None:
@@ -181,14 +193,15 @@ class MissionNet:
                 else self.initial_action.to_dict(),
                 "goal": self.goal, "abort": self.abort,
                 "forbidden": sorted(self.forbidden), "variables": sorted(self.variables),
-                "safety": dict(self.safety)}
+                "safety": dict(self.safety), "control_period": self.control_period}
 
     @classmethod
     def from_dict(cls, d: dict) -> "MissionNet":
         """The net back from :meth:`to_dict` (journals keep the net they ran)."""
         m = cls(d["name"], query=d.get("query", ""), goal=d.get("goal", "done"),
                 abort=d.get("abort", "abort"), forbidden=set(d.get("forbidden", ())),
-                variables=set(d.get("variables", ())), safety=dict(d.get("safety") or {}))
+                variables=set(d.get("variables", ())), safety=dict(d.get("safety") or {}),
+                control_period=float(d.get("control_period") or 0.0))
         if d.get("initial_action"):
             m.initial_action = action_from_dict(d["initial_action"])
         for p in d["places"]:
@@ -210,7 +223,7 @@ class MissionNet:
         net = PtNet(self.name, self.name, annotations={
             "gozone_net": 1, "query": self.query, "goal": self.goal, "abort": self.abort,
             "forbidden": sorted(self.forbidden), "variables": sorted(self.variables),
-            "safety": dict(self.safety),
+            "safety": dict(self.safety), "control_period": self.control_period,
             "initial_action": None if self.initial_action is None
             else self.initial_action.to_dict()})
         for p in self.places.values():
@@ -259,7 +272,11 @@ class MissionNet:
     def _read_ptnet(cls, net: PtNet, a: dict) -> "MissionNet":
         m = cls(net.id, query=a.get("query", ""), goal=a.get("goal", "done"),
                 abort=a.get("abort", "abort"), forbidden=set(a.get("forbidden", ())),
-                variables=set(a.get("variables", ())), safety=dict(a.get("safety") or {}))
+                variables=set(a.get("variables", ())), safety=dict(a.get("safety") or {}),
+                control_period=float(a.get("control_period") or 0.0))
+        if not (math.isfinite(m.control_period) and m.control_period >= 0.0):
+            raise MissionNetError(f"net {net.id}: control period {m.control_period!r} is not "
+                                  "a number of seconds >= 0")
         if a.get("initial_action"):
             m.initial_action = action_from_dict(a["initial_action"])
         for p in net.places.values():
@@ -305,6 +322,44 @@ class MissionNet:
                                   f"this net marks {len(running)}: "
                                   f"{', '.join(running) or 'none'}")
 
+    def observed(self) -> "MissionNet":
+        """The net as the supervisor runs it when observations come at most
+        :attr:`control_period` apart: the one that validation proves and TINA is given.
+
+        The supervisor decides a time-driven firing at its due time (in due order, before any
+        later sensor event) but can act on it only at the next observation, within one period.
+        So each transition with a time-driven guard (elapsed, measured duration, timeout,
+        mission time; or no guard and a positive earliest time) outputs instead into a place
+        ``<id>_pending`` (role ``pending``), which ``settle_<id>`` (``[0, P]``, role
+        ``settle``) empties into its real outputs. Sensor-guarded transitions fire at an
+        observation, and immediate ones (``[0, 0]``, no guard) at the one they were enabled
+        at: neither waits. With a period of 0 the net is its own observed net; observing an
+        observed net changes nothing.
+        """
+        period = self.control_period
+        if not period > 0.0:
+            return self
+        out = MissionNet(self.name, forbidden=set(self.forbidden),
+                         initial_action=self.initial_action, variables=set(self.variables),
+                         query=self.query, goal=self.goal, abort=self.abort,
+                         safety=dict(self.safety), control_period=period)
+        for p in self.places.values():
+            out.add_place(p)
+        for t in self.transitions.values():
+            waits = any(self.places[p].role == "pending" for p in t.outputs)  # observed already
+            if waits or not (isinstance(t.guard, _TIMED_GUARDS)
+                             or (t.guard is None and t.interval[0] > 0.0)):
+                out.add_transition(t)
+                continue
+            pending = f"{t.id}_pending"
+            out.add_place(NetPlace(pending, 0, "pending", t.step))
+            out.add_transition(NetTransition(t.id, t.inputs, {pending: 1}, t.interval, t.guard,
+                                             t.action, t.role, t.step, t.fault))
+            out.add_transition(NetTransition(f"settle_{t.id}", {pending: 1}, dict(t.outputs),
+                                             (0.0, period), None, None, "settle", t.step,
+                                             None))
+        return out
+
     def __repr__(self) -> str:
         return (f"MissionNet({self.name!r}, {len(self.places)} places, "
                 f"{len(self.transitions)} transitions)")
@@ -328,7 +383,9 @@ def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
                       confirm: Optional[int] = None,
                       timeout_factor: Optional[float] = None,
                       safety: Optional[Safety] = None,
-                      sensors: tuple = ("echosounder", "compass")) -> MissionNet:
+                      sensors: tuple = ("echosounder", "compass"),
+                      control_period: Optional[float] = None,
+                      endurance: bool = True) -> MissionNet:
     """Build the mission net of ``plan``.
 
     Parameters
@@ -342,6 +399,17 @@ def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
     sensors : tuple of str
         The sensors whose loss is a fault in the net (``echosounder``, ``compass``): a
         supervisor may watch fewer of them, never more.
+    control_period : float, optional
+        The longest time between two observations (default: the mission's
+        ``control_period``, else :data:`~reasoning.mission.DEFAULT_CONTROL_PERIOD`): a timed
+        arrival fires within that long after it is due, and a measured duration (the
+        interval of the ``elapsed_as`` steps that repeat it) may be that much longer.
+    endurance : bool
+        When ``safety.max_duration`` is None, give the net the default endurance budget:
+        :data:`ENDURANCE_FACTOR` x the validated latest done time
+        (:func:`petri.durations.latest_done`), noted ``"max_duration_default": true`` in
+        :attr:`MissionNet.safety`; none when that time is unbounded (validation then reports
+        the hang that makes it so). False: no endurance clock unless the mission sets one.
 
     Returns
     -------
@@ -354,23 +422,45 @@ def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
     >>> with Reasoner(m) as r:
     ...     net = build_mission_net(r.query("reach c1"), m)
     >>> sorted(net.places)
-    ['abort', 'done', 's1_a1_b1', 's2_b1_c1', 's2_b1_c1_arming', 's2_b1_c1_clock', 's2_b1_c1_late']
+    ['abort', 'done', 'endurance', 'overdue', 's1_a1_b1', 's2_b1_c1', 's2_b1_c1_arming', 's2_b1_c1_clock', 's2_b1_c1_late']
     >>> net.transitions["arrive_1"].interval, net.transitions["arrive_1"].action.heading
     ((60.0, 60.0), 0.0)
+    >>> net.control_period, net.safety["max_duration"]   # 1.2 x (60.2 + 150) s
+    (0.2, 252.24)
     """
+    period = control_period if control_period is not None else (
+        mission.control_period if mission is not None else DEFAULT_CONTROL_PERIOD)
+    if not (math.isfinite(period) and period >= 0.0):
+        raise ValueError(f"control period must be a number of seconds >= 0, not {period!r}")
+    if safety is None:
+        safety = mission.safety if mission is not None else Safety()
+    args = (plan, mission, speed, hysteresis, confirm, timeout_factor, sensors, period)
+    net = _build(*args, safety)
+    if safety.max_duration is not None or not endurance or not plan.steps:
+        return net
+    latest = latest_done(net)
+    if latest is None:
+        return net
+    budget = math.ceil(ENDURANCE_FACTOR * latest * 1000.0 - 1e-6) / 1000.0  # ms, never less
+    net = _build(*args, replace(safety, max_duration=budget))
+    net.safety["max_duration_default"] = True
+    return net
+
+
+def _build(plan: Plan, mission: Optional[Mission], speed, hysteresis, confirm, timeout_factor,
+           sensors: tuple, period: float, safety: Safety) -> MissionNet:
+    """The net of ``plan`` for these settings (:func:`build_mission_net`'s work)."""
     speed = speed if speed is not None else (mission.speed if mission else 1.0)
     hysteresis = hysteresis if hysteresis is not None else (
         mission.detection.hysteresis if mission else 0.10)
     confirm = confirm if confirm is not None else (mission.detection.confirm if mission else 3)
     factor = timeout_factor if timeout_factor is not None else (
         mission.timeout_factor if mission else 3.0)
-    if safety is None:
-        safety = mission.safety if mission is not None else Safety()
     for sensor in sensors:
         if sensor not in ("echosounder", "compass"):
             raise ValueError(f"unknown sensor {sensor!r} (echosounder, compass)")
     name = (mission.name if mission else "mission") + "_net"
-    net = MissionNet(name, query=plan.query, safety=safety.to_dict())
+    net = MissionNet(name, query=plan.query, safety=safety.to_dict(), control_period=period)
     steps = plan.steps
     width = len(str(len(steps)))
     avoid = set(plan.avoid)
@@ -490,10 +580,10 @@ def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
             add(f"timeout_{n}", {base: 1, **env}, {"abort": 1}, (t_out, t_out), Timeout(t_out),
                 SafeAbort(), "timeout", i)
             _add_faults(add, f"fault_{n}", {base: 1}, env, i, safety, sensors, confirm)
-            bounds = interval
+            # the arrival takes effect at the next observation: up to a period later
+            bounds = (interval[0], min(interval[1], t_out) + period)
         if key not in measured_bounds:
-            lo, hi = bounds
-            measured_bounds[key] = (lo, min(hi, t_out))
+            measured_bounds[key] = bounds
 
     first = steps[0]
     net.initial_action = Steer(first.heading, speed)

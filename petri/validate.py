@@ -32,7 +32,8 @@ from .explore import explore
 from .guards import AfterMeasured
 from .mission_net import AUX_ROLES, MissionNet
 from .ptnet import PtNet
-from .stateclass import TimeNet, explore_classes, goal_dates
+from .durations import done_bounds, time_net
+from .stateclass import explore_classes
 
 __all__ = ["Report", "Defect", "validate_mission", "validate_ptnet", "validate_net"]
 
@@ -74,6 +75,7 @@ class Report:
     net: str = ""
     hangs: list = field(default_factory=list)
     limit: Optional[str] = None
+    budget_transitions: list = field(default_factory=list)  # the default endurance budget
 
     @property
     def status(self) -> str:
@@ -109,15 +111,25 @@ class Report:
                          f"{', '.join(self.forbidden_reachable) or 'none'}")
             if self.duration is not None:
                 hi = self.duration["max"]
+                outer = "" if self.duration.get("exact", True) else (
+                    " (outer bounds: see petri/durations.py)")
                 lines.append(f"  mission duration: {self.duration['min']:.1f} s to "
-                             + ("unbounded" if hi is None else f"{hi:.1f} s"))
+                             + ("unbounded" if hi is None else f"{hi:.1f} s") + outer)
         if self.dead_transitions is None:
             lines.append("  can never fire: unknown (the search was cut short)")
         elif self.dead_transitions:
-            shown = self.dead_transitions[:8]
-            more = len(self.dead_transitions) - len(shown)
-            lines.append(f"  can never fire: {' '.join(shown)}"
-                         + (f" (+{more} more)" if more else ""))
+            # The default endurance budget is beyond every run by construction: counted, not
+            # listed, so that the text shows what the mission's own design leaves unused.
+            budget = set(getattr(self, "budget_transitions", ()))
+            listed = [t for t in self.dead_transitions if t not in budget]
+            shown = listed[:8]
+            more = len(listed) - len(shown)
+            spare = len(self.dead_transitions) - len(listed)
+            text = " ".join(shown) + (f" (+{more} more)" if more else "")
+            if spare:
+                text += ("; " if text else "") + (f"the default max_duration's {spare} "
+                                                  "transitions (it is 1.2 x the latest done)")
+            lines.append(f"  can never fire: {text}")
         for d in self.defects:
             lines.append(f"  defect: {d.message}")
             if d.trace is not None:
@@ -171,33 +183,6 @@ def _marking_text(marking: Optional[dict]) -> str:
     return ", ".join(p if n == 1 else f"{p}*{n}" for p, n in marking.items())
 
 
-def _time_net(net: MissionNet):
-    """The mission net as a :class:`~petri.stateclass.TimeNet`, with its data hooks."""
-    places = list(net.places)
-    at = {p: k for k, p in enumerate(places)}
-    trs = list(net.transitions.values())
-    tnet = TimeNet(places, [net.places[p].tokens for p in places],
-                   [(t.id, {at[p]: w for p, w in t.inputs.items()},
-                     {at[p]: w for p, w in t.outputs.items()}, t.interval[0], t.interval[1])
-                    for t in trs])
-    needs = [t.guard.variable if isinstance(t.guard, AfterMeasured) and t.guard.default is None
-             else None for t in trs]
-    writes = [getattr(t.action, "measure", None) for t in trs]
-    ends = [at[net.goal], at[net.abort]]
-
-    def allowed(k, data):
-        return needs[k] is None or needs[k] in data
-
-    def update(k, data):
-        return data | {writes[k]} if writes[k] and writes[k] not in data else data
-
-    def terminal(m):
-        return any(m[e] for e in ends)
-
-    return tnet, trs, at, dict(allowed=allowed, update=update, data=frozenset(),
-                               terminal=terminal)
-
-
 def _fault_gaps(net: MissionNet) -> list:
     """(place, fault) pairs: a step place with no exit to abort for that fault."""
     kinds = {t.fault for t in net.transitions.values() if t.fault}
@@ -247,7 +232,9 @@ def validate_mission(net: MissionNet, max_states: Optional[int] = None, *,
     if defects:  # the net is not a time Petri net: nothing else can be said
         return Report("mission", 0, 0, 0, None, None, None, 0, None, True, None, [], None,
                       defects, max_states, net.name)
-    tnet, trs, at, hooks = _time_net(net)
+    given = net
+    net = net.observed()  # as the supervisor runs it, one observation every control period
+    tnet, trs, at, hooks = time_net(net)
     limit_text = None
     if max_memory is not None:
         per_class = _class_bytes(net)
@@ -306,7 +293,16 @@ def validate_mission(net: MissionNet, max_states: Optional[int] = None, *,
                                                    "fault does not lead to abort"))
     goal_classes = [k for k, c in enumerate(g.classes) if c[0][goal_i]]
     goal = True if goal_classes else (False if complete else None)
-    if goal is False:
+    bounds = None
+    if goal and complete:
+        bounds = done_bounds(net, tnet, trs, hooks, g,
+                             max_states=None if max_states is None else 20 * max_states)
+        if bounds is not None and not bounds.reachable:
+            goal = False
+            defects.append(Defect("goal_unreachable", "no run of the net reaches done once "
+                                                      "each elapsed_as step lasts what its "
+                                                      "measured step took"))
+    if goal is False and not any(d.kind == "goal_unreachable" for d in defects):
         defects.append(Defect("goal_unreachable", "no run of the net reaches done"))
     banned = [at[p] for p in net.forbidden if p in at]
     forbidden = sorted({places[i] for m, *_ in g.classes for i in banned if m[i]})
@@ -316,14 +312,20 @@ def validate_mission(net: MissionNet, max_states: Optional[int] = None, *,
                               f"place {p} (an avoided zone) can be marked", g.trace(first)))
     bound = max((max(m) for m, *_ in g.classes), default=0)
     duration = None
-    if goal and complete:
-        duration = _duration(g, tnet, goal_classes, goal_i, hooks, max_states)
+    if goal and bounds is not None:
+        duration = {"min": bounds.earliest,
+                    "max": None if bounds.latest == math.inf else bounds.latest}
+        if not bounds.exact:  # outer bounds (petri.durations.DoneBounds)
+            duration["exact"] = False
     fired = {trs[t].id for t in g.fired}
     report = Report("mission", len(g.classes), edges, len(dead), deadlock_trace,
                     deadlock_marking, (bound <= 1) if complete else None, bound,
-                    [t for t in net.transitions if t not in fired] if complete else None,
+                    [t for t in given.transitions if t not in fired] if complete else None,
                     complete, goal, forbidden, duration, defects, max_states, net.name)
     report.hangs = hang_places
+    if (net.safety or {}).get("max_duration_default"):
+        report.budget_transitions = [t.id for t in given.transitions.values()
+                                     if t.fault == "max_duration" or t.id == "max_duration"]
     if not complete:
         report.limit = limit_text or f"stopped at {max_states} state classes"
     return report
@@ -339,13 +341,3 @@ def _class_bytes(net: MissionNet) -> int:
             out[p] = out.get(p, 0) + 1
     n = 2 * max(out.values(), default=1) + 2
     return 200 + 8 * len(net.places) + (n + 1) * (n + 1) * 36 + 64 * n
-
-
-def _duration(g, tnet, goal_classes, goal_i, hooks, max_states) -> Optional[dict]:
-    """Exact earliest and latest dates of reaching done (max None: unbounded)."""
-    found = goal_dates(tnet, lambda m: m[goal_i] > 0, g,
-                       max_states=None if max_states is None else 20 * max_states, **hooks)
-    if found is None:
-        return None
-    lo, hi = found
-    return {"min": float(lo), "max": None if hi == math.inf else float(hi)}

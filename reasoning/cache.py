@@ -109,7 +109,7 @@ def _mission_rows(m: Mission) -> tuple:
             (m.safety.sensor_timeout, m.safety.min_depth, m.safety.max_duration,
              tuple(m.safety.errors.to_dict().values())),
             [(c, s.lap_factor, s.capture_radius, s.certified) for c, s in m.stability.items()],
-            list(m.warnings),
+            list(m.warnings), m.control_period,
             [(z.id, z.east, z.north, z.cycle, z.line) for z in m.zones.values()],
             [(c.id, c.line, [_step_row(s) for s in c.legs]) for c in m.cycles.values()],
             [_step_row(s) for s in m.transitions])
@@ -227,7 +227,7 @@ def _plain_mission(fields: dict) -> Mission:
 
 def _mission_from_rows(rows: tuple, path: str) -> Mission:
     (name, start, speed, origin, detection, timeout_factor, bathymetry, safety, stability,
-     warnings, zone_rows, cycle_rows, transition_rows) = rows
+     warnings, control_period, zone_rows, cycle_rows, transition_rows) = rows
     untils: dict = {}
     leg_rows = [leg for _, _, legs in cycle_rows for leg in legs]
     all_steps = _Steps(leg_rows + transition_rows, untils)
@@ -254,7 +254,7 @@ def _mission_from_rows(rows: tuple, path: str) -> Mission:
         timeout_factor=timeout_factor, bathymetry=bathymetry,
         safety=Safety(*safety[:3], Errors(*safety[3])),
         stability={c: CycleStability(a, b, cert) for c, a, b, cert in stability},
-        path=path, warnings=tuple(warnings))
+        path=path, warnings=tuple(warnings), control_period=control_period)
     object.__setattr__(mission, "_all_steps", all_steps)
     return mission
 

@@ -31,8 +31,8 @@ from typing import Optional
 from . import limits as L
 from .errors import MissionError, did_you_mean, short_text
 from .query import KEYWORDS
-from .mission import (Crosses, Cycle, CycleStability, Detection, Elapsed, ElapsedAs, Errors,
-                      Mission, Safety, Step, Until, Zone)
+from .mission import (DEFAULT_CONTROL_PERIOD, Crosses, Cycle, CycleStability, Detection,
+                      Elapsed, ElapsedAs, Errors, Mission, Safety, Step, Until, Zone)
 from .yamlnodes import Node, YamlError, compose
 
 __all__ = ["load_mission", "parse_mission", "IDENT", "QUERY_KEYWORDS"]
@@ -41,7 +41,7 @@ IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,63}\Z")
 QUERY_KEYWORDS = KEYWORDS  # a zone named like one cannot be named in a query
 
 _TOP_KEYS = ("gozone", "name", "speed", "start", "origin", "detection", "timeout_factor",
-             "bathymetry", "safety", "zones", "cycles", "transitions", "stability")
+             "control_period", "bathymetry", "safety", "zones", "cycles", "transitions", "stability")
 _STEP_KEYS = ("from", "to", "heading", "until", "cost", "timeout")
 _UNTIL_KINDS = ("elapsed", "elapsed_as", "crosses")
 _UNTIL_KEYS = _UNTIL_KINDS + ("going", "default")
@@ -195,6 +195,10 @@ class _MissionReader:
         if "timeout_factor" in top:
             timeout_factor = self.number(top["timeout_factor"][1], "timeout_factor", at_least=1.0,
                                          at_most=L.MAX_TIMEOUT_FACTOR)
+        control_period = DEFAULT_CONTROL_PERIOD
+        if "control_period" in top:
+            control_period = self.seconds(top["control_period"][1], "control_period",
+                                          zero=True)
         origin = self.read_origin(top["origin"][1]) if "origin" in top else None
         detection = self.read_detection(top["detection"][1]) if "detection" in top else Detection()
         bathymetry = None
@@ -226,7 +230,8 @@ class _MissionReader:
         return Mission(name=name, zones=zones, cycles=cycles, transitions=tuple(transitions),
                        start=start, speed=speed, origin=origin, detection=detection,
                        timeout_factor=timeout_factor, bathymetry=bathymetry, path=self.path,
-                       warnings=tuple(self.warnings), safety=safety, stability=stability)
+                       warnings=tuple(self.warnings), safety=safety, stability=stability,
+                       control_period=control_period)
 
     def read_safety(self, node: Node) -> Safety:
         fields = self.mapping(node, "safety", ("sensor_timeout", "min_depth", "max_duration",

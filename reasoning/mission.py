@@ -27,7 +27,7 @@ from typing import Optional, Union
 
 __all__ = [
     "Zone", "Elapsed", "ElapsedAs", "Crosses", "Until", "Step", "Cycle", "Detection",
-    "Mission", "until_to_dict", "Safety", "Errors",
+    "Mission", "until_to_dict", "Safety", "Errors", "DEFAULT_CONTROL_PERIOD",
 ]
 
 
@@ -155,6 +155,10 @@ class Cycle:
         return self.legs[i:] + self.legs[:i]
 
 
+#: The simulator's and the Folaga's observation period (their echosounders ping at 5 Hz).
+DEFAULT_CONTROL_PERIOD = 0.2
+
+
 @dataclass(frozen=True)
 class Detection:
     """Isobath crossing detection: hysteresis band (metres) and samples to confirm."""
@@ -241,6 +245,9 @@ class Mission:
     stability: dict = field(default_factory=dict)  # cycle id -> CycleStability
     path: str = "<mission>"
     warnings: tuple[str, ...] = ()
+    #: s, the longest time between two observations the supervisor acts on: a timed arrival
+    #: due at T fires at the first observation at or after T, so by T + control_period.
+    control_period: float = DEFAULT_CONTROL_PERIOD
 
     @property
     def steps(self) -> tuple[Step, ...]:

@@ -64,7 +64,9 @@ def test_one_place_per_step_with_secondary_states(ty_colo):
     assert len(arming) == len(crosses) > 0
     assert {"done", "abort"} <= set(net.places)
     marked = [p.id for p in net.places.values() if p.tokens]
-    assert marked == [next(iter(net.places))]  # only the first step's entry place
+    # only the first step's entry place, and the default endurance clock
+    assert marked == [next(iter(net.places)), "endurance"]
+    assert net.safety["max_duration_default"] is True
     laps = {p.lap for p in steps}
     assert laps == {None, 1, 2}  # laps unrolled, numbered in the places
 
@@ -136,8 +138,9 @@ def test_sound_mission_validates_with_duration_bounds(ty_colo):
     assert report.status == "ok" and report.goal_reachable and not report.defects
     assert report.deadlocks == 0 and report.safe and report.bound == 1
     t = mission.timeout_factor * plan.steps[1].cost
-    # a1 -> b1 is exactly 60 s; b1 -> c1 arms then crosses within [0, T] of its start
-    assert report.duration == {"min": 60.0, "max": 60.0 + t}
+    # a1 -> b1 is due at 60 s and seen within one control period; b1 -> c1 arms then
+    # crosses within [0, T] of its start
+    assert report.duration == {"min": 60.0, "max": pytest.approx(60.0 + 0.2 + t)}
     assert "timeout_1" in report.dead_transitions  # an elapsed step never times out
 
 
@@ -147,7 +150,8 @@ def test_defect_deadlock_before_done():
     assert report.status == "defects"
     kinds = {d.kind for d in report.defects}
     assert "deadlock" in kinds and "goal_unreachable" in kinds
-    assert report.deadlock_trace == ["arrive_1"]
+    # (arrive_1 is due at 5 s and takes effect at the next observation: settle_arrive_1)
+    assert report.deadlock_trace == ["arrive_1", "settle_arrive_1"]
     assert report.deadlock_marking == {"stranded_1": 1}
 
 
@@ -247,13 +251,15 @@ def test_pnml_read_by_a_plain_reader_matches_the_json(ty_colo, tmp_path):
 
 def test_tina_text_has_every_transition_with_its_interval(ty_colo):
     mission, plan = plan_of(ty_colo, "visit all")
-    net = build_mission_net(plan, mission)
+    net = build_mission_net(plan, mission).observed()  # what validation proves
+    assert any(t.role == "settle" for t in net.transitions.values())
     text = tina_text(net)
     lines = text.splitlines()
     unit = re.match(r"# .* time unit ([0-9.e-]+) s ", lines[0])
     assert unit, lines[0]
     unit = float(unit.group(1))
-    assert lines[1] == f"net {net.name}"
+    assert lines[1].startswith("# control period 0.2 s")
+    assert lines[2] == f"net {net.name}"
     trs = {}
     for line in lines:
         m = re.fullmatch(r"tr (\S+) \[([0-9]+),([0-9]+|w)[\]\[] (.*) -> (.*)", line)
@@ -266,7 +272,7 @@ def test_tina_text_has_every_transition_with_its_interval(ty_colo):
         assert lo == pytest.approx(t.interval[0]) and hi == pytest.approx(t.interval[1])
         assert ins == list(t.inputs) and outs == list(t.outputs)
     marked = [l for l in lines if l.startswith("pl ") and l.endswith("(1)")]
-    assert len(marked) == 1
+    assert len(marked) == 2  # the first step and the endurance clock
 
 
 def test_tina_rounds_outward_and_refuses_empty_intervals():

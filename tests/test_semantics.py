@@ -11,6 +11,7 @@ import math
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -34,21 +35,29 @@ def ty_colo():
         yield mission, reasoner
 
 
-def plan_windows(plan: Plan, mission, late: bool) -> list[float]:
+#: How far before its due time a late observation comes: the next one, a control period on,
+#: is then the latest first observation after the due time (a hair short of due + period).
+HAIR = 1e-6
+
+
+def plan_windows(plan: Plan, mission, late: bool, period: float) -> list[float]:
     """Each step's duration when every sensor event comes first (``late`` False) or last
-    (True) in its window, from the plan and the mission alone."""
+    (True) in its window, and every timed arrival at its due time or a control period after,
+    from the plan and the mission alone. An ``elapsed_as`` step is due as long after its
+    start as its measured step lasted."""
     factor = mission.timeout_factor
+    slack = period - HAIR if late and period > 0 else 0.0
     taken: dict = {}
     out = []
     for s in plan.steps:
         u = s.until
         if isinstance(u, Elapsed):
-            d = u.seconds
+            d = u.seconds + slack
         elif isinstance(u, Crosses):
             expected = max(s.cost, 1.0)
             d = (s.timeout if s.timeout is not None else factor * expected) if late else 0.0
         else:
-            d = taken.get(u.source, u.default)
+            d = taken.get(u.source, u.default) + slack
         taken.setdefault((s.source, s.target), d)
         out.append(d)
     return out
@@ -64,10 +73,14 @@ def readings(guard, near: bool) -> float:
 
 def fly(net, durations, confirm) -> Supervisor:
     """Drive a supervisor: step k ends ``durations[k]`` after it began. Observations come at
-    most 1 s apart, several at one instant (a repeated time stamp) to confirm a reading; an
-    isobath step shows its near side at once and its far side so that the crossing is
-    confirmed exactly at its end (all but one confirming reading half a second before)."""
+    most the net's control period apart (1 s when it is 0), evenly spaced, several at one
+    instant (a repeated time stamp) to confirm a reading. A timed step's last observation
+    before its end comes a hair before its due time when the end is later than that, so the
+    arrival fires at the end; an isobath step shows its near side at once and its far side so
+    that the crossing is confirmed exactly at its end (all but one confirming reading half a
+    period before)."""
     sup = Supervisor(net)
+    gap = net.control_period if net.control_period > 0 else 1.0
     t, k = 0.0, 0
 
     def obs(depth) -> None:
@@ -75,39 +88,48 @@ def fly(net, durations, confirm) -> Supervisor:
         k += 1
         sup.step(Observation(t=t, depth=depth + 1e-4 * (k % 7)))
 
+    def times(a: float, b: float) -> list:
+        """Evenly spaced instants after a, up to b included, at most ``gap`` apart."""
+        n = max(1, math.ceil((b - a) / gap - 1e-9))
+        return [a + (b - a) * (j + 1) / n for j in range(n)]
+
+    obs(5.0)
     while not sup.finished:
         step = sup.step_number
-        end = t + durations[step - 1]
+        begun = t
+        end = begun + durations[step - 1]
         guard = next((tr.guard for tr in net.transitions.values()
                       if tr.step == step and isinstance(tr.guard, IsobathCrossing)), None)
 
         def moved() -> bool:
             return sup.finished or sup.step_number != step
 
-        while not moved():
-            if guard is None:
+        if guard is None:
+            due = min(sup._due(net.transitions[tid], since)
+                      for tid, since in sup._enabled.items()
+                      if net.transitions[tid].role == "arrive")
+            plan = times(t, end) if end <= due + 1e-9 else (
+                times(t, due - HAIR / 2) + [end] if due - HAIR / 2 > t else [end])
+            for t in plan:
                 obs(5.0)
-            elif t < end - 0.5 - 1e-9:
-                obs(readings(guard, near=True))
-            else:
+                if moved():
+                    break
+        else:
+            half = gap / 2
+            if end - half > t:
+                for t in times(t, end - half):
+                    obs(readings(guard, near=True))
+            for t in [t] + ([end] if end > t + 1e-12 else []):
                 for _ in range(2 * confirm + 2):
-                    if sup.place.endswith("_arming"):
-                        obs(readings(guard, near=True))
-                    else:
-                        obs(readings(guard, near=False))
+                    obs(readings(guard, near=sup.place.endswith("_arming")))
                     if moved():
                         break
                     if t < end - 1e-9 and sup._detectors[step].count >= confirm - 1:
                         break  # all but the last confirming reading before the end
-            if moved():
-                break
-            if t < end - 0.5 - 1e-9:
-                t = min(t + 1.0, end - 0.5)
-            elif t < end - 1e-9:
-                t = end
-            else:
-                t += 1.0
-            assert t < 1e5
+                if moved():
+                    break
+        assert moved(), (step, t, end, sup.fired[-2:])
+        assert t < 1e5
     return sup
 
 
@@ -120,12 +142,14 @@ def test_duration_bounds_are_the_supervisors_earliest_and_latest_done(ty_colo, q
     report = validate_mission(net)
     assert report.status == "ok", report.text()
     confirm = mission.detection.confirm
+    assert net.control_period == mission.control_period == 0.2
     for late, bound in ((False, "min"), (True, "max")):
-        want = sum(plan_windows(plan, mission, late))
-        sup = fly(net, plan_windows(plan, mission, late), confirm)
+        durations = plan_windows(plan, mission, late, net.control_period)
+        sup = fly(net, durations, confirm)
         assert sup.done, (late, sup.fired[-3:], sup.events[-3:])
-        assert sup.fired[-1]["time"] == pytest.approx(want, abs=1e-6)
-        assert report.duration[bound] == pytest.approx(want, abs=1e-6)
+        assert sup.fired[-1]["time"] == pytest.approx(sum(durations), abs=1e-6)
+        # the latest is a supremum: each timed arrival a hair short of due + period
+        assert report.duration[bound] == pytest.approx(sum(durations), abs=1e-4)
 
 
 def test_max_duration_caps_the_latest_done(ty_colo):
@@ -139,7 +163,8 @@ def test_max_duration_caps_the_latest_done(ty_colo):
     assert sup.done and sup.fired[-1]["time"] == pytest.approx(100.0)
     sup = fly(net, [60.0, 41.0], mission.detection.confirm)  # one second too late
     assert sup.aborted and sup.abort_reason == "max_duration"
-    assert sup.fired[-1]["time"] == pytest.approx(100.0)
+    # at the first observation at or after 100 s, within a control period
+    assert 100.0 <= sup.fired[-1]["time"] <= 100.0 + net.control_period + 1e-9
 
 
 def hand_net(arrive_interval, timeout_interval) -> MissionNet:
@@ -171,7 +196,8 @@ def test_hangs_and_unhandled_faults_are_defects():
          "cost": 10, "until": {"crosses": 2.0}}]})
     net = build_mission_net(plan)
     assert validate_mission(net).status == "ok"
-    no_timeout = build_mission_net(plan)
+    # (the default endurance budget would end the wait: a net without one)
+    no_timeout = build_mission_net(plan, endurance=False)
     del no_timeout.transitions["clock_1"]
     report = validate_mission(no_timeout)
     assert report.status == "defects"
@@ -237,31 +263,60 @@ def parse_tina(text):
     return unit, places, initial, trs
 
 
-@pytest.mark.parametrize("query", ["reach c1", "loop small_l 1 time"])
-def test_tina_export_read_back_has_validations_semantics(ty_colo, query):
-    """The TINA text, read by an independent parser, explored by state classes and (for the
-    small one) by the integer-time brute force of test_stateclass: the same fired transitions
-    and the same duration bounds as validation."""
+def small_plan() -> Plan:
+    """Three steps with small whole-second bounds: timed, isobath, measured."""
+    return Plan.from_dict({"query": "q", "start": "a", "steps": [
+        {"from": "a", "to": "b", "kind": "leg", "cycle": None, "lap": None, "heading": 0,
+         "cost": 3, "until": {"elapsed": 3.0}},
+        {"from": "b", "to": "c", "kind": "leg", "cycle": None, "lap": None, "heading": 90,
+         "cost": 2, "until": {"crosses": 2.0}},
+        {"from": "c", "to": "d", "kind": "leg", "cycle": None, "lap": None, "heading": 180,
+         "cost": 2, "until": {"elapsed": 2.0}}]})
+
+
+def tina_read_back(net, report):
+    """The TINA text of ``net``, read by an independent parser and explored by state classes:
+    the same fired transitions and duration bounds as ``report``; the parsed net back."""
     from petri.export import tina_text
     from petri.stateclass import TimeNet, explore_classes, goal_dates
-    mission, reasoner = ty_colo
-    net = build_mission_net(reasoner.query(query), mission)
-    report = validate_mission(net)
     unit, places, initial, trs = parse_tina(tina_text(net))
     tnet = TimeNet(places, initial, trs)
     done, abort = places.index("done"), places.index("abort")
     g = explore_classes(tnet, terminal=lambda m: m[done] or m[abort])
-    assert sorted(tnet.transitions[t].id for t in g.fired) == sorted(
+    fired = {tnet.transitions[t].id for t in g.fired}
+    assert sorted(fired & set(net.transitions)) == sorted(
         t for t in net.transitions if t not in report.dead_transitions)
+    # the control period's settle transitions: one for each timed transition that fired
+    assert {t for t in fired if t.startswith("settle_")} == {
+        f"settle_{t}" for t in fired & set(net.transitions)
+        if f"settle_{t}" in net.observed().transitions}
     lo, hi = goal_dates(tnet, lambda m: m[done] > 0, terminal=lambda m: m[abort] > 0)
     assert (float(lo) * unit, float(hi) * unit) == pytest.approx(
         (report.duration["min"], report.duration["max"]))
-    if query == "reach c1":
-        from test_stateclass import Brute, brute_dates
-        brute = Brute(len(places), initial, trs, goal=done, cap=1)
-        seen, edges = brute.explore(limit=200000)
-        assert tuple(x * unit for x in brute_dates(brute, seen, edges)) == pytest.approx(
-            (report.duration["min"], report.duration["max"]))
+    return unit, places, initial, trs
+
+
+@pytest.mark.parametrize("query", ["reach c1", "loop small_l 1 time"])
+def test_tina_export_read_back_has_validations_semantics(ty_colo, query):
+    mission, reasoner = ty_colo
+    net = build_mission_net(reasoner.query(query), mission)
+    tina_read_back(net, validate_mission(net))
+
+
+def test_tina_export_agrees_with_the_integer_time_brute_force():
+    """A small net with a 1 s control period and an endurance budget, in TINA text: the
+    integer-time brute force of test_stateclass finds validation's duration bounds."""
+    from test_stateclass import Brute, brute_dates
+    net = build_mission_net(small_plan(), timeout_factor=1.5, control_period=1.0)
+    assert net.safety["max_duration"] == pytest.approx(1.2 * (3 + 1 + 3 + 2 + 1))
+    report = validate_mission(net)
+    assert report.status == "ok", report.text()
+    assert report.duration == {"min": 5.0, "max": 10.0}
+    unit, places, initial, trs = tina_read_back(net, report)
+    brute = Brute(len(places), initial, trs, goal=places.index("done"), cap=1)
+    seen, edges = brute.explore(limit=200000)
+    assert tuple(x * unit for x in brute_dates(brute, seen, edges)) == pytest.approx(
+        (report.duration["min"], report.duration["max"]))
 
 
 def test_an_unrunnable_net_is_bad_input_for_the_command_line(monkeypatch, capsys):
@@ -307,8 +362,130 @@ def test_random_plans_bounds_match_the_supervisor(seed):
     assert report.status == "ok", report.text()
     mission = SimpleNamespace(timeout_factor=factor)
     for late, bound in ((False, "min"), (True, "max")):
-        durations = plan_windows(plan, mission, late)
+        durations = plan_windows(plan, mission, late, net.control_period)
         sup = fly(net, durations, 2)
         assert sup.done, (seed, late, sup.fired[-3:])
         assert sup.fired[-1]["time"] == pytest.approx(sum(durations), abs=1e-6)
-        assert report.duration[bound] == pytest.approx(sum(durations), abs=1e-6)
+        assert report.duration[bound] == pytest.approx(sum(durations), abs=1e-4)
+
+
+def chain_plan(steps) -> Plan:
+    """A plan of legs z0 -> z1 -> ... with these ``until`` (and optional extra keys)."""
+    out = []
+    for k, until in enumerate(steps):
+        extra = {}
+        if "timeout" in until:
+            until = dict(until)
+            extra["timeout"] = until.pop("timeout")
+        out.append({"from": f"z{k}", "to": f"z{k + 1}", "kind": "leg", "cycle": None,
+                    "lap": None, "heading": float(30 * k % 360), "cost": 10.0,
+                    "until": until, **extra})
+    return Plan.from_dict({"query": "chain", "start": "z0", "steps": out})
+
+
+def periodic(net, period: float, t_max: float = 1e4) -> Supervisor:
+    """The supervisor fed one observation every ``period`` s, as the simulator does."""
+    sup = Supervisor(net)
+    k = 0
+    while not sup.finished and k * period < t_max:
+        sup.step(Observation(t=k * period, depth=5.0 + 1e-4 * (k % 7)))
+        k += 1
+    return sup
+
+
+def test_twelve_legs_of_ten_point_one_seconds_at_a_fifth_of_a_second():
+    """The issue's case: a timed arrival fires at the first observation at or after it is
+    due, so each leg lasts 10.1 s to (almost) 10.3 s; the simulator's 0.2 s stream takes
+    10.2 s a leg."""
+    plan = chain_plan([{"elapsed": 10.1}] * 12)
+    net = build_mission_net(plan, control_period=0.2, endurance=False)
+    report = validate_mission(net)
+    assert report.status == "ok", report.text()
+    assert report.duration["min"] == pytest.approx(121.2)
+    assert report.duration["max"] == pytest.approx(12 * 10.3)
+    mission = SimpleNamespace(timeout_factor=3.0)
+    for late, bound in ((False, "min"), (True, "max")):
+        durations = plan_windows(plan, mission, late, 0.2)
+        sup = fly(net, durations, 3)
+        assert sup.done and sup.fired[-1]["time"] == pytest.approx(sum(durations), abs=1e-6)
+        assert report.duration[bound] == pytest.approx(sum(durations), abs=1e-4)
+    sup = periodic(net, 0.2)
+    assert sup.done and sup.fired[-1]["time"] == pytest.approx(122.4)
+    # an endurance budget between the earliest and the latest: validation sees both ends
+    tight = build_mission_net(plan, control_period=0.2, safety=Safety(5.0, 0.5, 121.5))
+    report = validate_mission(tight)
+    assert report.status == "ok" and "max_duration" not in report.dead_transitions
+    # done only while the last arrival is due by 121.5 s, then within one period
+    assert report.duration["min"] == pytest.approx(121.2)
+    assert report.duration["max"] == pytest.approx(121.7)
+    sup = periodic(tight, 0.2)
+    assert sup.aborted and sup.abort_reason == "max_duration"
+    assert sup.fired[-1]["time"] == pytest.approx(121.6)
+    # the default budget is 1.2 x the latest done: it never cuts a run short
+    default = build_mission_net(plan, control_period=0.2)
+    assert default.safety["max_duration"] == pytest.approx(1.2 * 12 * 10.3)
+    assert default.safety["max_duration_default"] is True
+    assert validate_mission(default).duration == validate_mission(net).duration
+
+
+def test_a_measured_step_lasts_what_its_leg_took():
+    """An isobath leg (timeout 30 s) measured by an elapsed_as leg whose own timeout is 20 s:
+    the second leg ends in time only when the first took at most 20 s. Free within its
+    bounds, the elapsed_as leg would make done as late as 30 + 20 s."""
+    plan = chain_plan([{"crosses": 2.0}, {"elapsed_as": ["z0", "z1"], "timeout": 20.0}])
+    net = build_mission_net(plan, timeout_factor=3.0, control_period=0.2, hysteresis=0.1,
+                            confirm=2, endurance=False)
+    assert net.transitions["arrive_2"].interval == (0.0, 30.0)
+    report = validate_mission(net)
+    assert report.status == "ok", report.text()
+    assert report.duration == {"min": 0.0, "max": pytest.approx(40.2)}
+    sup = fly(net, [20.0, 20.2 - HAIR], 2)  # the latest the supervisor can do
+    assert sup.done and sup.fired[-1]["time"] == pytest.approx(40.2, abs=1e-4)
+    sup = fly(net, [20.5, 20.5], 2)  # the leg repeats 20.5 s: its timeout comes first
+    assert sup.aborted and sup.abort_reason == "timeout"
+    # with the default endurance budget, 1.2 x that latest
+    assert build_mission_net(plan, timeout_factor=3.0, control_period=0.2, hysteresis=0.1,
+                             confirm=2).safety["max_duration"] == pytest.approx(48.24)
+
+
+def test_a_measured_duration_the_supervisor_clamps_gives_outer_bounds():
+    """A hand-narrowed elapsed_as interval [0, 10] for a leg that may last 30 s: the
+    supervisor clamps the duration to 10 s, which no tie says; validation gives bounds that
+    hold the supervisor's and says they are outer ones."""
+    plan = chain_plan([{"crosses": 2.0}, {"elapsed_as": ["z0", "z1"]}])
+    net = build_mission_net(plan, timeout_factor=3.0, control_period=0.2, hysteresis=0.1,
+                            confirm=2, endurance=False)
+    t = net.transitions["arrive_2"]
+    net.transitions["arrive_2"] = dataclasses.replace(t, interval=(0.0, 10.0))
+    report = validate_mission(net)
+    assert report.status == "ok", report.text()
+    assert report.duration == {"min": 0.0, "max": pytest.approx(40.2), "exact": False}
+    assert "outer bounds" in report.text()
+    sup = fly(net, [30.0, 10.2 - HAIR], 2)
+    assert sup.done and sup.fired[-1]["time"] == pytest.approx(40.2, abs=1e-4)
+
+
+def test_control_period_zero_is_dense_time_and_the_mission_carries_it(tmp_path):
+    plan = chain_plan([{"elapsed": 10.1}] * 3)
+    net = build_mission_net(plan, control_period=0.0, endurance=False)
+    assert net.observed() is net
+    assert validate_mission(net).duration == {"min": pytest.approx(30.3),
+                                              "max": pytest.approx(30.3)}
+    text = TY_COLO.read_text().replace("timeout_factor:", "control_period: 0.5\ntimeout_factor:")
+    path = tmp_path / "ty_colo.yaml"
+    path.write_text(text)
+    (tmp_path / "ty_colo_bathy.xyz").write_text((ROOT / "examples" / "ty_colo_bathy.xyz")
+                                                .read_text())
+    mission = load_mission(path)
+    assert mission.control_period == 0.5
+    with Reasoner(mission) as reasoner:
+        net = build_mission_net(reasoner.query("reach c1"), mission)
+    assert net.control_period == 0.5
+    assert MissionNet.from_dict(net.to_dict()).control_period == 0.5
+    assert validate_mission(net).duration == {"min": 60.0, "max": 210.5}
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("control_period: 0.5", "control_period: -1"))
+    p = subprocess.run([sys.executable, "-m", "cli", "validate", str(bad), "reach c1"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and p.stderr.startswith("gozone: error: ")
+    assert "control_period" in p.stderr and "Traceback" not in p.stderr

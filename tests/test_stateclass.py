@@ -245,3 +245,47 @@ def test_a_cycle_off_the_way_to_the_goal_does_not_make_it_unbounded():
     looped = TimeNet(["p", "q", "done", "r", "s"], (1, 0, 0, 0, 0),
                      trs + [("f", {1: 1}, {1: 1}, 1, 1)])
     assert goal_dates(looped, lambda m: m[2] > 0) == (2, INF)
+
+
+def test_firing_path_programmes_agree_with_the_brute_force():
+    """The duration analysis of petri.durations solves a linear programme per firing
+    sequence to the goal (what measured durations need); without measured durations the
+    least and greatest over the sequences are the brute force's earliest and latest dates,
+    on the random nets whose goal is reached along finitely many sequences."""
+    from petri.durations import _paths, path_dates, time_net
+    from petri.mission_net import MissionNet, NetPlace, NetTransition
+    compared = 0
+    for seed in range(120):
+        rng = random.Random(seed)
+        n, initial, trs = random_net(rng)
+        if 0 not in initial:
+            continue
+        goal = max(p for p in range(n) if not initial[p])
+        gbrute = Brute(n, initial, trs, goal=goal)
+        try:
+            want = brute_dates(gbrute, *gbrute.explore())
+        except OverflowError:
+            continue
+        net = MissionNet(f"random{seed}", goal=f"p{goal}")
+        for i in range(n):
+            net.add_place(NetPlace(f"p{i}", initial[i], "step"))
+        net.add_place(NetPlace("abort", 0, "abort"))
+        for tid, pre, post, lo, hi in trs:
+            net.add_transition(NetTransition(tid, {f"p{p}": w for p, w in pre.items()},
+                                             {f"p{p}": w for p, w in post.items()},
+                                             (float(lo), float(hi)), None, None, "arrive", 0))
+        tnet, order, _, hooks = time_net(net)
+        g = explore_classes(tnet, max_states=5000, **hooks)
+        goals = [k for k, c in enumerate(g.classes) if c[0][goal]]
+        paths = _paths(g, goals, 500)
+        if paths is None:
+            continue  # a cycle on the way to the goal
+        found = [path_dates(net, tnet, order, hooks, p) for p in paths]
+        if want is None:
+            assert not found
+            continue
+        assert all(d is not None for d in found)
+        assert (min(d[0] for d in found), max(d[1] for d in found)) == pytest.approx(
+            (float(want[0]), float(want[1])))
+        compared += 1
+    assert compared >= 20, compared
