@@ -8,6 +8,8 @@ simulator and the plots all read the bottom through :class:`Bathymetry`.
 * :mod:`bathymetry.points` — point files (``east north depth``), read and checked line by line;
 * :mod:`bathymetry.formats` — NetCDF (CF) and GeoTIFF grids, geographic ones projected to
   metres east/north of an origin;
+* :mod:`bathymetry.triangles` — the linear interpolation of the points' triangulation on a
+  grid, triangle by triangle;
 * :mod:`bathymetry.kriging` — ordinary kriging of points (pykrige), the alternative to the
   linear interpolation of their triangulation;
 * :mod:`bathymetry.axes` and :mod:`bathymetry.errors` — the grid's axes and

@@ -229,8 +229,10 @@ class Bathymetry:
         """Grid scattered survey points.
 
         Nodes inside the points' convex hull get the linear interpolation of the points'
-        Delaunay triangulation (:func:`scipy.interpolate.griddata`, ``method="linear"``, the
-        default), or their ordinary kriging (``kriging="ordinary"``, pykrige, see
+        Delaunay triangulation (the default; :func:`bathymetry.triangles.linear_on_grid`,
+        the interpolant of :func:`scipy.interpolate.griddata` with ``method="linear"``
+        computed triangle by triangle: 10^5 points on 3 x 10^6 nodes in a few seconds), or
+        their ordinary kriging (``kriging="ordinary"``, pykrige, see
         :func:`bathymetry.kriging.krige`). Nodes outside the hull are unknown (NaN):
         a survey says nothing beyond its last soundings.
 
@@ -276,8 +278,9 @@ class Bathymetry:
         >>> b.bounds, b.depth(-1.0, 5.0)               # beyond the survey: unknown
         ((-2.0, -2.0, 12.0, 12.0), nan)
         """
-        from scipy.interpolate import griddata
         from scipy.spatial import QhullError
+
+        from .triangles import linear_on_grid
 
         if kriging is not None and kriging not in KRIGING_METHODS:
             raise BathymetryError(f"unknown kriging {kriging!r}: expected one of "
@@ -300,21 +303,21 @@ class Bathymetry:
         x = _axis(float(lo[0]), float(hi[0]), resolution, snap=True)
         y = _axis(float(lo[1]), float(hi[1]), resolution, snap=True)
         _check_grid_size(x, y, source)
-        gx, gy = np.meshgrid(x, y)
-        nodes = np.column_stack([gx.ravel(), gy.ravel()])
         try:
             # linear inside the hull, NaN outside it: the hull is what the survey knows
-            grid = griddata(xy, z, nodes, method="linear")
+            grid = linear_on_grid(xy, z, x, y).ravel()
         except QhullError as e:  # nearly collinear points that passed the check above
             raise BathymetryError(f"the points cannot be triangulated: "
                                   f"{str(e).splitlines()[0]}", source) from None
         if kriging == "ordinary":
             from .kriging import krige
 
+            gx, gy = np.meshgrid(x, y)
+            nodes = np.column_stack([gx.ravel(), gy.ravel()])
             inside = ~np.isnan(grid)
             grid[inside] = krige(pts, nodes[inside], variogram_model=variogram_model,
                                  neighbours=neighbours, source=source)
-        return cls(x, y, grid.reshape(gx.shape), points=pts, source=source)
+        return cls(x, y, grid.reshape(len(y), len(x)), points=pts, source=source)
 
     @classmethod
     def load(cls, path: Union[str, os.PathLike], resolution: Optional[float] = None,

@@ -595,3 +595,41 @@ def test_draw_land_and_unknown_ground():
         assert len(ax.collections) >= 2  # water shading and land
     finally:
         plt.close(fig)
+
+
+def test_a_survey_of_100000_points_grids_like_the_analytic_bottom_and_griddata(tmp_path):
+    """10^5 scattered soundings of a known bottom, written to a point file and gridded: the
+    nodes match the bottom within the linear interpolation's error (curvature x spacing^2)
+    and match scipy's griddata (the slow obvious reference) on a sample of nodes. The timing
+    is in bench, not here."""
+    from scipy.interpolate import griddata
+
+    rng = np.random.default_rng(7)
+    n = 100_000
+    east, north = rng.uniform(0, 20_000, n), rng.uniform(0, 15_000, n)
+
+    def bottom(e, nn):
+        return 50.0 + 30.0 * np.sin(e / 3000.0) * np.cos(nn / 2000.0)
+
+    path = tmp_path / "survey.xyz"
+    np.savetxt(path, np.column_stack([east, north, bottom(east, north)]), fmt="%.4f")
+    b = Bathymetry.load(str(path), resolution=25.0)  # 0.5 M nodes: the test stays short
+    assert b.depths.shape == (601, 801)
+    gx, gy = np.meshgrid(b.x, b.y)
+    known = ~np.isnan(b.depths)
+    assert known.mean() > 0.97  # the hull of uniform points is nearly the box
+    assert np.allclose(b.points[:, :2], np.column_stack([east, north]), atol=1e-4)
+    # inside, a triangle's side is under 200 m (spacing about 50 m) and the curvature at most
+    # 30 / 2000^2 per m: the error is under 0.05 m; the hull's own edge has long slivers
+    err = np.abs(b.depths[known] - bottom(gx[known], gy[known]))
+    inner = (gx[known] > 500) & (gx[known] < 19_500) & (gy[known] > 500) & (gy[known] < 14_500)
+    assert err[inner].max() < 0.05 and err.mean() < 0.005 and err.max() < 1.0
+    # griddata on the points of a 3 km window (a Delaunay triangle is local: its empty
+    # circle, some 100 m across here, lies well inside the window) at the nodes of its
+    # middle 2 km
+    pts = b.points
+    win = (pts[:, 0] > 4000) & (pts[:, 0] < 7000) & (pts[:, 1] > 4000) & (pts[:, 1] < 7000)
+    mid = (gx >= 4500) & (gx <= 6500) & (gy >= 4500) & (gy <= 6500)
+    ref = griddata(pts[win, :2], pts[win, 2], np.column_stack([gx[mid], gy[mid]]))
+    assert not np.isnan(ref).any() and len(ref) > 6000
+    np.testing.assert_allclose(b.depths[mid], ref, atol=1e-9)
