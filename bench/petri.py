@@ -163,12 +163,18 @@ def mission_nets() -> list[tuple[str, PtNet]]:
     try:
         from petri.mission_net import build_mission_net
         from reasoning import NoRoute, QueryError, Reasoner, load_mission
+        from reasoning.errors import GozoneError
     except ImportError as e:  # a checkout without the mission layer: P/T nets only
         print(f"(no mission nets: {e})", file=sys.stderr)
         return []
     found = []
     for path in sorted((REPO / "examples").glob("*.yaml")):
-        mission = load_mission(path)
+        try:
+            mission = load_mission(path)
+        except GozoneError as e:  # examples/bad.yaml is wrong on purpose (README's check)
+            print(f"(skipping {path.relative_to(REPO)}: not a valid mission: {e})",
+                  file=sys.stderr)
+            continue
         with Reasoner(mission) as reasoner:
             for query in MISSION_QUERIES:
                 try:

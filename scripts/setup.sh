@@ -27,7 +27,7 @@ fi
 
 swibin=$(bash scripts/setup-swipl.sh)
 export PATH="$swibin:$PATH"
-log "SWI-Prolog: $(swipl --version)"
+log "SWI-Prolog: $(swipl --version), at $(command -v swipl)"
 
 PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
@@ -49,4 +49,4 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ] || ! .venv/bin/python -
 fi
 .venv/bin/python -c 'import janus_swi' || { log "janus-swi does not import"; exit 1; }
 bash scripts/setup-ros.sh   # ROS1 (Debian's packages) for the Folaga adapter, rosbags
-log "ready: .venv/bin/gozone"
+log "ready: .venv/bin/gozone (SWI-Prolog: $(command -v swipl); put $swibin on PATH to run swipl yourself)"
