@@ -7,8 +7,9 @@ SWI-Prolog versions), the mission file's folder (relative bathymetry paths resol
 and the file's bytes:
 
 - ``KEY.mission``: the validated :class:`~reasoning.mission.Mission` in ``marshal`` form (plain
-  tuples, numbers and strings: nothing there is code), behind a magic line and the SHA-256
-  of the rest, which also records the SHA-256 of the facts file;
+  tuples, numbers and strings: nothing there is code), behind a magic line, the SHA-256 of
+  the rest and the SHA-256 of the facts file (a line of its own, so that pruning reads which
+  quick-load file an entry names without reading the entry);
 - ``KEY.HASH.qlf``: the mission's Prolog file (:func:`~reasoning.compiler.compile_mission`, in a
   module named after the key) quick-compiled by SWI-Prolog, which loads it about twenty times
   faster than it consults the same facts. A quick-load file is code: the cache folder is
@@ -22,7 +23,13 @@ removed and rebuilt. The folder is ``$GOZONE_CACHE/missions`` when ``GOZONE_CACH
 (``off`` or an empty value turn the cache off), else ``$XDG_CACHE_HOME/gozone/missions`` or
 ``~/.cache/gozone/missions``. Files smaller than :data:`MIN_BYTES` are not cached: they load
 faster than an entry would. The :data:`MAX_ENTRIES` most recently used entries are kept (each
-program version makes entries of its own); older ones are removed when a new one is written.
+program version makes entries of its own); older ones are removed when a new one is written,
+with every file no entry names: quick-load files orphaned by racing writers or rebuilds, and
+the hidden temporary files (``.*``, ours and SWI-Prolog's) a killed writer or a full disk left,
+once older than :data:`GRACE` seconds (younger ones may be another writer's work in
+progress). So the folder holds at most :data:`MAX_ENTRIES` entries of two files, and what is
+being written. A cached mission's "bathymetry file not found" warning is checked again at
+each load: the file may have appeared (or gone) since the entry was written.
 
 Examples
 --------
@@ -57,8 +64,12 @@ __all__ = ["cache_dir", "open_reasoner", "load_cached", "MIN_BYTES", "FORMAT"]
 
 MIN_BYTES = 256 * 1024  # smaller mission files are read directly
 MAX_ENTRIES = 16  # the least recently used entries beyond these are removed
-FORMAT = 1  # of the entries; part of the key
+FORMAT = 2  # of the entries; part of the key
+#: Seconds a file no entry names may be a writer's work in progress (a quick-load file renamed
+#: into place before its .mission, a temporary file): older ones are orphans, pruned.
+GRACE = 600.0
 _MAGIC = b"gozone-mission-cache\n"
+_HEADER = len(_MAGIC) + 65 + 65  # the magic line, the body's SHA-256, the facts file's
 
 
 def cache_dir(environ: Optional[Mapping[str, str]] = None) -> Optional[str]:
@@ -254,9 +265,26 @@ def _mission_from_rows(rows: tuple, path: str) -> Mission:
         timeout_factor=timeout_factor, bathymetry=bathymetry,
         safety=Safety(*safety[:3], Errors(*safety[3])),
         stability={c: CycleStability(a, b, cert) for c, a, b, cert in stability},
-        path=path, warnings=tuple(warnings), control_period=control_period)
+        path=path, warnings=_bathymetry_warnings(tuple(warnings), bathymetry),
+        control_period=control_period)
     object.__setattr__(mission, "_all_steps", all_steps)
     return mission
+
+
+def _bathymetry_warnings(warnings: tuple, bathymetry: Optional[str]) -> tuple:
+    """``warnings`` with the bathymetry's "not found" said as it is now, not as it was when
+    the entry was written."""
+    def about_it(w: str) -> bool:
+        return "bathymetry file '" in w and w.endswith("' not found")
+
+    if bathymetry is None:
+        return warnings
+    if os.path.exists(bathymetry):
+        return tuple(w for w in warnings if not about_it(w))
+    if any(about_it(w) for w in warnings):
+        return warnings
+    # gone since: first, where a fresh read says it (the line is not kept in the entry)
+    return (f"bathymetry file '{bathymetry}' not found",) + warnings
 
 
 # --- entries ---------------------------------------------------------------------------------
@@ -284,10 +312,13 @@ def _read_entry(folder: str, key: str, path: str) -> Optional[tuple[Mission, str
     try:
         head = blob[:len(_MAGIC)]
         digest = blob[len(_MAGIC):len(_MAGIC) + 64]
-        body = blob[len(_MAGIC) + 65:]
+        named = blob[len(_MAGIC) + 65:_HEADER].rstrip(b"\n").decode("ascii")
+        body = blob[_HEADER:]
         if head != _MAGIC or hashlib.sha256(body).hexdigest().encode() != digest:
             raise ValueError("checksum")
         entry_key, qlf_sha, rows = marshal.loads(body)
+        if named != qlf_sha:
+            raise ValueError("the header names another quick-load file")
         qlf_file = os.path.join(folder, _qlf_name(key, qlf_sha))
         if entry_key != key or _sha(qlf_file) != qlf_sha:
             raise ValueError("the quick-load file does not match")
@@ -335,7 +366,8 @@ def _write_entry(folder: str, key: str, mission: Mission) -> str:
     finally:
         _remove(source, compiled)
     body = marshal.dumps((key, qlf_sha, _mission_rows(mission)))
-    blob = _MAGIC + hashlib.sha256(body).hexdigest().encode() + b"\n" + body
+    blob = (_MAGIC + hashlib.sha256(body).hexdigest().encode() + b"\n" + qlf_sha.encode()
+            + b"\n" + body)
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{key[:16]}.", suffix=".mission")
     try:
         with os.fdopen(fd, "wb") as f:
@@ -348,9 +380,28 @@ def _write_entry(folder: str, key: str, mission: Mission) -> str:
     return qlf_file
 
 
-def _prune(folder: str, keep: str) -> None:
+def _named_qlf(folder: str, key: str) -> Optional[str]:
+    """The quick-load file the entry ``key`` names (from its header), or None."""
+    try:
+        with open(os.path.join(folder, key + ".mission"), "rb") as f:
+            head = f.read(_HEADER)
+    except OSError:
+        return None
+    if len(head) < _HEADER or not head.startswith(_MAGIC):
+        return None
+    try:
+        return _qlf_name(key, head[len(_MAGIC) + 65:_HEADER - 1].decode("ascii"))
+    except UnicodeDecodeError:
+        return None
+
+
+def _prune(folder: str, keep: str, now: Optional[float] = None) -> None:
     """Remove the least recently used entries beyond :data:`MAX_ENTRIES` (each program
-    version makes entries of its own) and quick-load files no entry names any more."""
+    version makes entries of its own), the quick-load files no kept entry names, and the
+    hidden temporary files; files no entry names yet are left :data:`GRACE` seconds."""
+    import time
+
+    now = time.time() if now is None else now
     try:
         names = os.listdir(folder)
     except OSError:
@@ -364,12 +415,35 @@ def _prune(folder: str, keep: str) -> None:
                 pass
     entries.sort(reverse=True)
     live = {k for _, k in entries[:MAX_ENTRIES]} | {keep}
+    dropped = set()
     for _, k in entries[MAX_ENTRIES:]:
         if k != keep:
             _remove(os.path.join(folder, k + ".mission"))
+            dropped.add(k)
+    named = {k: _named_qlf(folder, k) for k in live}
+
+    def old(name: str) -> bool:
+        try:
+            return now - os.path.getmtime(os.path.join(folder, name)) > GRACE
+        except OSError:
+            return False
+
     for n in names:
-        if n.endswith(".qlf") and not n.startswith(".") and n.split(".", 1)[0] not in live:
-            _remove(os.path.join(folder, n))
+        path = os.path.join(folder, n)
+        if n.startswith("."):  # a temporary file: ours (.KEY.*), or SWI-Prolog's
+            if old(n):
+                _remove(path)
+            continue
+        if not n.endswith(".qlf"):
+            continue
+        k = n.split(".", 1)[0]
+        if k in dropped:  # its entry is gone this very call
+            _remove(path)
+        elif k in live and named.get(k) is not None:
+            if n != named[k] and old(n):  # another writer's, or an earlier build's
+                _remove(path)
+        elif k not in live and old(n):  # an entry gone earlier, or never written
+            _remove(path)
 
 
 def load_cached(path, folder: Optional[str] = None, min_bytes: int = MIN_BYTES):

@@ -175,3 +175,64 @@ def test_a_cache_entry_leaks_no_predicate_into_user(tmp_path, bay):
                               "term_string(M, S)")
     kb.close()
     assert not leaked["truth"], leaked
+
+
+def test_orphans_and_hidden_temporaries_are_pruned_once_old(tmp_path, bay, monkeypatch):
+    """Racing writers and rebuilds leave quick-load files no entry names, and a killed writer
+    or a full disk hidden temporary files: the next write removes those older than GRACE, so
+    MAX_ENTRIES bounds the folder."""
+    import time
+
+    import reasoning.cache as cache
+    monkeypatch.setattr(cache, "MAX_ENTRIES", 2)
+    folder = tmp_path / "cache"
+    load_cached(bay, str(folder), min_bytes=0)[1].close()
+    (entry,) = folder.glob("*.mission")
+    key = entry.name[:-len(".mission")]
+    (named,) = folder.glob("*.qlf")
+    old = time.time() - cache.GRACE - 60
+    planted = {
+        f"{key}.{'0' * 16}.qlf": b"an earlier build's facts",      # a live key's orphan
+        f"{'f' * 64}.{'1' * 16}.qlf": b"a writer killed before its .mission",
+        f".{key[:16]}.abc123.pl": b"a killed writer's source",
+        f".{key[:16]}.abc123.qlf": b"half a quick-load file",
+        ".qcompile-swi-tmp": b"SWI-Prolog's own temporary",
+    }
+    for name, data in planted.items():
+        (folder / name).write_bytes(data)
+        os.utime(folder / name, (old, old))
+    young = folder / f".{key[:16]}.young.pl"  # another writer at work right now: kept
+    young.write_bytes(b"in progress")
+    text = bay.read_text()
+    bay.write_text(text + "\n# another version\n")  # a new entry: the write prunes
+    load_cached(bay, str(folder), min_bytes=0)[1].close()
+    left = sorted(p.name for p in folder.iterdir())
+    assert not set(planted) & set(left), left
+    assert young.name in left and named.name in left
+    missions = [n for n in left if n.endswith(".mission")]
+    qlfs = [n for n in left if n.endswith(".qlf")]
+    assert len(missions) == 2 and len(qlfs) == 2  # each entry and the file it names
+    assert load_cached(bay, str(folder), min_bytes=0)[2] == "cached"
+    bay.write_text(text)
+    assert load_cached(bay, str(folder), min_bytes=0)[2] == "cached"  # the first one too
+
+
+def test_a_cached_missions_bathymetry_warning_follows_the_file(tmp_path, bay):
+    folder = str(tmp_path / "cache")
+    bathy = tmp_path / "bay_bathy.xyz"
+    assert "bay_bathy.xyz" in bay.read_text() and not bathy.exists()
+    fresh = load_mission(bay)
+    assert any("not found" in w for w in fresh.warnings)
+    m, kb, how = load_cached(bay, folder, min_bytes=0)
+    kb.close()
+    assert how == "stored" and m.warnings == fresh.warnings
+    bathy.write_bytes((ROOT / "examples" / "bay_bathy.xyz").read_bytes())  # it appears
+    m, kb, how = load_cached(bay, folder, min_bytes=0)
+    kb.close()
+    assert how == "cached"
+    assert not any("not found" in w for w in m.warnings)
+    assert m.warnings == load_mission(bay).warnings  # as a fresh read says now
+    bathy.unlink()  # and goes again
+    m, kb, how = load_cached(bay, folder, min_bytes=0)
+    kb.close()
+    assert how == "cached" and any("bay_bathy.xyz' not found" in w for w in m.warnings)
