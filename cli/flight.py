@@ -23,6 +23,9 @@ from .common import (EXIT_NEGATIVE, EXIT_OK, Terminated, UsageError, fault_spec,
                      print_error)
 from .loading import folaga_params, load_bathymetry, validated_net
 
+#: s between two observations of the Riptide's run loop (2 Hz): its nets are proved for it.
+RIPTIDE_PERIOD = 0.5
+
 __all__ = ["register", "cmd_simulate", "cmd_run", "cmd_replay", "cmd_watchdog",
            "default_journal", "numbered_journal", "choose_journal",
            "start_watchdog", "WatchdogProcess"]
@@ -152,8 +155,10 @@ def current_vector(args) -> tuple:
 def _simulation(args, out, journal=None, resume=False, pace=None):
     from gozone_runtime.simulate import SimOptions, simulate
 
+    from gozone_runtime.simulate import SIM_PERIOD
+
     current = current_vector(args)  # a bad pair of options said before the planning
-    found = validated_net(args, out)
+    found = validated_net(args, out, observe_period=SIM_PERIOD)
     if found is None:
         return None
     mission, plan, net = found
@@ -501,7 +506,7 @@ def _run_riptide(args, out, journal) -> int:
     from gozone_runtime.supervisor import Supervisor
 
     _check_moos_tools()  # before planning: nothing can fly without them
-    found = validated_net(args, out)
+    found = validated_net(args, out, observe_period=RIPTIDE_PERIOD)
     if found is None:
         return EXIT_NEGATIVE
     mission, _, net = found
@@ -536,7 +541,8 @@ def _run_riptide(args, out, journal) -> int:
             forward()
 
         resumed_from = len(sup.fired) if args.resume else None
-        result = run_loop(sup, bridge, period=0.5, t_max=math.inf, advance=bridge.advance,
+        result = run_loop(sup, bridge, period=RIPTIDE_PERIOD, t_max=math.inf,
+                          advance=bridge.advance,
                           on_observation=watch)
     finally:
         if bridge is not None:

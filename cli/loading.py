@@ -30,8 +30,13 @@ def plan_and_mission(args, out):
             return None
 
 
-def validated_net(args, out):
-    """Mission, plan, validated net; None (after printing why) for no route or defects."""
+def validated_net(args, out, observe_period=None):
+    """Mission, plan, validated net; None (after printing why) for no route or defects.
+
+    ``observe_period``: the vehicle's own time between observations, when it is known here;
+    the net is then built and proved for the longer of it and the mission's
+    ``control_period`` (the duration bounds and the default endurance budget hold for the
+    vehicle that runs it)."""
     from petri.mission_net import build_mission_net
     from petri.validate import validate_mission
 
@@ -39,7 +44,10 @@ def validated_net(args, out):
     if found is None:
         return None
     mission, plan = found
-    net = build_mission_net(plan, mission)
+    period = mission.control_period
+    if observe_period is not None and observe_period > period:
+        period = observe_period
+    net = build_mission_net(plan, mission, control_period=period)
     report = validate_mission(net)
     if report.status != "ok":
         if args.json:

@@ -41,10 +41,13 @@ from .loop import replay_to_last_firing, run
 from .supervisor import Supervisor
 
 __all__ = ["SimOptions", "SimulationReport", "simulate", "make_vehicle", "sim_meta",
-           "bathymetry_digest", "SIM_SENSORS"]
+           "bathymetry_digest", "SIM_SENSORS", "SIM_PERIOD"]
 
 #: The sensors the supervisor watches on a simulated vehicle (both models have a compass).
 SIM_SENSORS = ("echosounder", "compass")
+#: s between two observations of a simulated run: the echosounder's period (5 Hz), the
+#: missions' default ``control_period``.
+SIM_PERIOD = 1.0 / FOLAGA.echosounder_rate
 
 
 @dataclass
@@ -254,7 +257,7 @@ def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
     heading = getattr(first, "heading", 0.0) or 0.0
     speed = getattr(first, "speed", 1.0)
     vehicle = make_vehicle(start, heading, speed, bathymetry, options)
-    period = 1.0 / FOLAGA.echosounder_rate
+    period = SIM_PERIOD
     if t_max is None:
         t_max = 10.0 + sum(t.interval[1] for t in net.transitions.values() if t.role == "timeout")
     arrivals: dict[str, list] = {}

@@ -334,10 +334,12 @@ def validate_mission(net: MissionNet, max_states: Optional[int] = None, *,
 def _class_bytes(net: MissionNet) -> int:
     """An estimate of one state class's memory: the marking, the enabled tuple and the square
     firing domain of the most transitions a step place enables at once (ints, tuples, the
-    index entry)."""
+    index entry). The endurance clock's places feed every step's exits but only those of the
+    marked step are enabled: they count for the one ``max_duration`` transition."""
     out: dict[str, int] = {}
     for t in net.transitions.values():
         for p in t.inputs:
-            out[p] = out.get(p, 0) + 1
-    n = 2 * max(out.values(), default=1) + 2
+            if net.places[p].role not in ("endurance", "overdue"):
+                out[p] = out.get(p, 0) + 1
+    n = 2 * max(out.values(), default=1) + 3
     return 200 + 8 * len(net.places) + (n + 1) * (n + 1) * 36 + 64 * n

@@ -6,6 +6,7 @@ refused; hangs, unhandled faults and truncated searches are reported as they are
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
 import subprocess
@@ -489,3 +490,33 @@ def test_control_period_zero_is_dense_time_and_the_mission_carries_it(tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and p.stderr.startswith("gozone: error: ")
     assert "control_period" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_the_command_line_proves_the_net_for_the_vehicles_period():
+    """A vehicle that observes less often than the mission's control period gets its net
+    built and proved for its own period (the Riptide's 0.5 s)."""
+    from types import SimpleNamespace as Args
+    from cli.loading import validated_net
+    from cli.common import Output
+    args = Args(mission=str(TY_COLO), query="reach c1", json=True, max_steps=1000)
+    out = Output(io.StringIO())
+    _, _, net = validated_net(args, out, observe_period=0.5)
+    assert net.control_period == 0.5
+    assert net.safety["max_duration"] == pytest.approx(1.2 * (60.5 + 150.0))
+    _, _, net = validated_net(args, out, observe_period=0.1)
+    assert net.control_period == 0.2  # the mission's, the longer
+
+
+def test_the_endurance_clock_does_not_inflate_the_memory_estimate():
+    """The endurance place feeds every step's exit, but only the marked step's are enabled:
+    a long plan's default budget leaves the estimate of a state class's size (and so the
+    memory budget's class count) as it was without it."""
+    from petri.validate import _class_bytes
+    plan = chain_plan([{"elapsed": 5.0}] * 80)
+    with_budget = build_mission_net(plan)
+    without = build_mission_net(plan, endurance=False)
+    assert with_budget.safety["max_duration"] == pytest.approx(1.2 * 80 * 5.2)
+    assert _class_bytes(with_budget) < 1.5 * _class_bytes(without)
+    report = validate_mission(with_budget, max_memory=64 * 2**20)
+    assert report.status == "ok", report.text()
+    assert report.duration == {"min": pytest.approx(400.0), "max": pytest.approx(416.0)}
