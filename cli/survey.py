@@ -547,20 +547,28 @@ def _heading_error(text: str) -> float:
     return v
 
 
+# what a certificate is about, said with every one (discover/certify.py's module says more)
+_MODEL = ("model: a point vehicle on straight legs at the mission speed, turning instantly "
+          "at an ideal crossing (no confirmation delay), over the gridded bottom")
+
+
 def register_certify(sub) -> None:
     c = sub.add_parser(
         "certify", help="prove that cycles are contractions (interval arithmetic, codac)",
-        description="Prove, for every heading within --heading-error and every bottom within "
-                    "--depth-error of the bathymetry, that each cycle's lap map is a "
-                    "contraction on a region around its fixed point. Exit 0: all certified; "
+        description="Prove, for every compass bias within --heading-error and every depth "
+                    "offset within --depth-error of the bathymetry, each constant along a leg "
+                    "(not varying within it), that each cycle's lap map is a contraction on a "
+                    "region around its fixed point. The " + _MODEL + ". The lap factor "
+                    "reported is signed (negative: an error changes side each lap); the "
+                    "capture radius is around the certified bounces. Exit 0: all certified; "
                     "1: one is not (the first failing check is named).")
     c.add_argument("mission", metavar="MISSION")
     c.add_argument("cycles", metavar="CYCLE", nargs="*", help="cycles to certify (default all)")
     c.add_argument("--bathymetry", metavar="F", help="the bottom (default: the mission's)")
     c.add_argument("--heading-error", metavar="DEG", type=_heading_error, default=0.0,
-                   help="compass bias on every leg, degrees (default 0)")
+                   help="compass bias, constant along each leg, degrees (default 0)")
     c.add_argument("--depth-error", metavar="M", type=non_negative, default=0.0,
-                   help="offset of the bottom on every crossing, metres (default 0)")
+                   help="offset of the bottom, constant on each crossing, metres (default 0)")
     c.add_argument("-o", "--output", metavar="MISSION_OUT.yaml",
                    help="write the mission with its stability: map added or updated")
     c.add_argument("--json", action="store_true", help="print one JSON document")
@@ -602,18 +610,19 @@ def cmd_certify(args, out) -> int:
                   "cycles": [r.to_dict() for r in results]})
     else:
         out.text(f"{mission.name}: heading error {args.heading_error:g} deg, depth error "
-                 f"{args.depth_error:g} m")
+                 f"{args.depth_error:g} m, each constant per leg; {_MODEL}")
         for r in results:
             d = r.to_dict()
             if r.certified:
                 lo, hi = d["lap_factor"]
-                out.text(f"  {r.id}: certified: lap factor in [{lo:.4g}, {hi:.4g}], capture "
-                         f"radius {d['capture_radius']:.3g} m (around every zone), "
-                         f"contraction <= {d['contraction']:.3g} over "
+                flips = " (negative: an error changes side each lap)" if hi < 0 else ""
+                out.text(f"  {r.id}: certified: lap factor in [{lo:.4g}, {hi:.4g}]{flips}, "
+                         f"capture radius {d['capture_radius']:.3g} m around the certified "
+                         f"bounces, contraction <= {d['contraction']:.3g} over "
                          f"+/-{d['section_radius']:.3g} m of the isobath at {r.zone}")
-                if d["zone_offset"] is not None and d["zone_offset"] > d["capture_radius"]:
-                    out.text(f"    note: the certified cycle bounces up to "
-                             f"{d['zone_offset']:.3g} m from the mission's zones")
+                if d["zone_offset"] is not None and d["zone_offset"] > 1e-3:
+                    out.text(f"    the certified bounces are up to {d['zone_offset']:.3g} m "
+                             "from the mission's zones")
             else:
                 out.text(f"  {r.id}: NOT certified: {r.failed}: {r.reason}")
         if args.output is not None:
@@ -635,8 +644,10 @@ def write_stability(source: str, target: str, mission, results) -> None:
 
     The rest of the file is kept as written, but for a relative ``bathymetry:`` path, which
     becomes absolute when ``target`` is in another folder (so that the copy still finds it).
-    Entries of cycles not certified this time are kept; a cycle that failed gets
-    ``certified: false`` (its numbers, from discovery, are kept). The result is read back with
+    Entries of cycles not certified this time are kept: ``target``'s own, when it exists and
+    holds the same cycle (same zones, same legs), else ``source``'s; a cycle that failed gets
+    ``certified: false`` (its numbers, from discovery, are kept). A certified cycle's
+    ``lap_factor`` is the largest magnitude of its certified (signed) lap factor. The result is read back with
     the mission loader.
 
     Raises
@@ -651,9 +662,16 @@ def write_stability(source: str, target: str, mission, results) -> None:
     with open(source, encoding="utf-8") as f:
         lines = f.read().splitlines()
     entries = dict(mission.stability)
+    # certify run on some cycles only, into a file that holds the others' certificates:
+    # those stay, for every cycle whose zones and legs are still the ones certified
+    previous = _previous_certificates(target, mission)
+    asked = {r.id for r in results}
+    for cid, entry in previous.items():
+        if cid not in asked:
+            entries[cid] = entry
     for r in results:
         if r.certified:
-            entries[r.id] = CycleStability(float(r.to_dict()["lap_factor"][1]),
+            entries[r.id] = CycleStability(float(r.to_dict()["lap_factor_magnitude"][1]),
                                            float(r.to_dict()["capture_radius"]), True)
         else:
             old = entries.get(r.id, CycleStability())
@@ -702,6 +720,33 @@ def write_stability(source: str, target: str, mission, results) -> None:
         load_mission(target)
     except Exception as exc:  # pragma: no cover - a bug in the edit above
         raise UsageError(f"{target}: the mission written does not load: {exc}") from None
+
+
+def _cycle_signature(mission, cid: str) -> tuple:
+    """What a certificate is about: the cycle's zones where they are and its legs."""
+    out = []
+    for leg in mission.cycles[cid].legs:
+        a, b = mission.zones[leg.source], mission.zones[leg.target]
+        out.append((leg.source, round(a.east, 6), round(a.north, 6), leg.target,
+                    round(b.east, 6), round(b.north, 6), round(leg.heading, 6),
+                    repr(leg.until)))
+    return tuple(out)
+
+
+def _previous_certificates(target: str, mission) -> dict:
+    """The stability entries of an existing ``target`` mission for the cycles it shares,
+    unchanged, with ``mission`` (empty when there is no such file or it does not load)."""
+    from reasoning import load_mission
+
+    if not os.path.exists(target):
+        return {}
+    try:
+        old = load_mission(target)
+    except Exception:  # not a mission we can read: nothing of it is kept
+        return {}
+    return {cid: entry for cid, entry in old.stability.items()
+            if cid in mission.cycles and cid in old.cycles
+            and _cycle_signature(old, cid) == _cycle_signature(mission, cid)}
 
 
 def _quoted(path: str) -> str:

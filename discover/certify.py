@@ -105,7 +105,9 @@ class Certificate:
     id : str
     certified : bool
     lap_factor : (float, float) or None
-        Enclosure of ``|dG|`` within one grid cell of the fixed point (for every error within
+        Enclosure of ``|dG|`` (the magnitude; ``to_dict`` prints it as
+        ``lap_factor_magnitude`` and the signed ``derivative`` as ``lap_factor``) within one
+        grid cell of the fixed point (for every error within
         the bounds): it holds the lap factor and every finite-difference estimate of it with a
         step up to a cell.
     lap_factor_at_fixed_point : (float, float) or None
@@ -151,8 +153,12 @@ class Certificate:
 
     def to_dict(self) -> dict:
         r = lambda v, k=6: None if v is None else round(float(v), k)  # noqa: E731
+        # "lap_factor" is signed (DESIGN 10: a lap that flips the side is negative), the
+        # enclosure of dG near the fixed point; its magnitude is "lap_factor_magnitude"
         return {"id": self.id, "certified": self.certified,
-                "lap_factor": None if self.lap_factor is None else
+                "lap_factor": None if self.derivative is None else
+                [_down(self.derivative[0]), _up(self.derivative[1])],
+                "lap_factor_magnitude": None if self.lap_factor is None else
                 [_down(self.lap_factor[0]), _up(self.lap_factor[1])],
                 "lap_factor_at_fixed_point": None if self.lap_factor_at_fixed_point is None
                 else [_down(self.lap_factor_at_fixed_point[0]),

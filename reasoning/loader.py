@@ -226,6 +226,7 @@ class _MissionReader:
         stability = {}
         if "stability" in top and not top["stability"][1].is_null():
             stability = self.read_stability(top["stability"][1], cycles)
+            self.note_uncertified(top["stability"][1], cycles, stability)
         self.note_unused(zones, legs, transitions, start)
         return Mission(name=name, zones=zones, cycles=cycles, transitions=tuple(transitions),
                        start=start, speed=speed, origin=origin, detection=detection,
@@ -478,6 +479,19 @@ class _MissionReader:
             if ref == key and not has_default:
                 self.fail(line, f"{label}: until: elapsed_as names this very step; it cannot "
                                 "be measured before it runs (give a default)")
+
+    def note_uncertified(self, node: Node, cycles, stability) -> None:
+        """Warn of each cycle a ``stability:`` map does not say is certified: once one cycle
+        is, ``survey all`` leaves the others out (:mod:`reasoning.planner`)."""
+        certified = any(s.certified for s in stability.values())
+        for cid, cycle in cycles.items():
+            entry = stability.get(cid)
+            if entry is None or not entry.certified:
+                why = "not in the stability: map" if entry is None else "certified: false"
+                effect = "survey all leaves it out" if certified else \
+                    "no cycle is, so survey all plans them all"
+                self.warnings.append(f"line {cycle.line}: cycle {cid} is not certified ({why}; "
+                                     f"{effect}; see gozone certify)")
 
     def note_unused(self, zones, legs, transitions, start) -> None:
         used = {start}

@@ -240,7 +240,19 @@ class Reasoner:
                 blocks.append(_free_or_fixed(layers, g))
             elif isinstance(goal, Survey):
                 layers, skipped = [], []
+                # once a stability: map certifies some cycle, survey all keeps to those
+                certified = {c for c, s in m.stability.items() if s.certified}
+                left_out = [c for c in m.cycles if certified and c not in certified] \
+                    if not goal.uncertified else []
+                if left_out:
+                    shown = ", ".join(left_out[:10]) + (
+                        f" and {len(left_out) - 10} more" if len(left_out) > 10 else "")
+                    notes.append(f"goal {g}: survey all leaves out {len(left_out)} uncertified "
+                                 f"cycle{'s' if len(left_out) > 1 else ''}: {shown} ('survey "
+                                 "all including uncertified' plans them)")
                 for c, cycle in m.cycles.items():
+                    if c in left_out:
+                        continue
                     if not any(z in avoid for z in cycle.zones):
                         layers.append(_Layer(cycle.zones, g, f"cycle {c}", (c, goal.times),
                                              goal.times * cycle.lap_cost))

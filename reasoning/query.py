@@ -4,7 +4,8 @@
 
     query  := [ "from" ZONE ] goal { "then" goal } [ "avoiding" item { "," item } ]
     goal   := "reach" target | "visit" item { "," item } | "visit" "all"
-            | "loop" CYCLE INT ("time" | "times") | "survey" "all" [ INT ("time" | "times") ]
+            | "loop" CYCLE INT ("time" | "times")
+            | "survey" "all" [ "including" "uncertified" ] [ INT ("time" | "times") ]
     target := ZONE | "cycle" CYCLE
     item   := ZONE | "cycle" CYCLE
 
@@ -31,7 +32,8 @@ from .limits import MAX_LAPS
 __all__ = ["Item", "Reach", "Visit", "Loop", "Survey", "Goal", "Query", "parse_query",
            "KEYWORDS", "MAX_TIMES", "MAX_QUERY_LENGTH"]
 
-KEYWORDS = frozenset("from reach visit all loop time times survey then avoiding cycle".split())
+KEYWORDS = frozenset("from reach visit all loop time times survey then avoiding cycle including "
+                     "uncertified".split())
 MAX_TIMES = MAX_LAPS  # laps in one goal (reasoning.limits)
 MAX_QUERY_LENGTH = 10_000
 _TOKEN = re.compile(r"\s*(?:(?P<word>[A-Za-z][A-Za-z0-9_]*)|(?P<int>[0-9]+)|(?P<comma>,))")
@@ -68,7 +70,11 @@ class Loop:
 
 @dataclass(frozen=True)
 class Survey:
+    """``survey all``: every cycle ``times`` times; a mission with certified cycles in its
+    ``stability:`` map surveys only those unless ``including uncertified``."""
+
     times: int = 1
+    uncertified: bool = False
 
 
 Goal = Union[Reach, Visit, Loop, Survey]
@@ -183,6 +189,12 @@ class _Parser:
         self.expect("time", "times")
         return n
 
+    def _including(self) -> bool:
+        if self.accept("including"):
+            self.expect("uncertified")
+            return True
+        return False
+
     def goal(self) -> Goal:
         tok = self.take()
         kw = tok.keyword
@@ -197,9 +209,10 @@ class _Parser:
             return Loop(Item("cycle", c.text, c.column), self.times())
         if kw == "survey":
             self.expect("all")
-            if self.peek().kind == "int":
-                return Survey(self.times())
-            return Survey(1)
+            including = self._including()
+            times = self.times() if self.peek().kind == "int" else 1
+            including = self._including() or including
+            return Survey(times, including)
         raise QueryError("expected a goal ('reach', 'visit', 'loop' or 'survey'), got "
                          f"{tok.shown()}{_hint(tok, ('reach', 'visit', 'loop', 'survey', 'from'))}",
                          tok.column)

@@ -95,7 +95,7 @@ def _unit(h):
     return np.array([math.sin(math.radians(h)), math.cos(math.radians(h))])
 
 
-def independent_lap(bathy, start, legs, bias=0.0, offset=0.0):
+def independent_lap(bathy, start, legs, bias=0.0, offset=0.0, reach=200.0):
     """One lap with Bathymetry.first_crossing; ``offset`` shifts the bottom (as an isobath
     read ``offset`` metres shallower), ``bias`` turns every heading."""
     p = np.asarray(start, dtype=float)
@@ -104,7 +104,7 @@ def independent_lap(bathy, start, legs, bias=0.0, offset=0.0):
             p = p + going * _unit(heading + bias)
             continue
         hit = bathy.first_crossing(p[0], p[1], heading + bias, depth - offset, going,
-                                   max_distance=200.0, step=0.05)
+                                   max_distance=reach, step=0.05)
         assert hit is not None
         p = np.array(hit)
     return p
@@ -113,21 +113,21 @@ def independent_lap(bathy, start, legs, bias=0.0, offset=0.0):
 TRI_LEGS = [(45, 2.2, "deeper"), (180, 1.4, "shallower"), (300, 1.8, "deeper")]
 
 
-def independent_factor(bathy, legs, start, bias=0.0, offset=0.0, eps=0.02):
+def independent_factor(bathy, legs, start, bias=0.0, offset=0.0, eps=0.02, reach=200.0):
     """Lap factor by finite differences: converge by plain iteration, then start two laps
     on the last isobath at +/- eps across the last heading."""
     p = np.asarray(start, dtype=float)
     for _ in range(60):
-        p = independent_lap(bathy, p, legs, bias, offset)
+        p = independent_lap(bathy, p, legs, bias, offset, reach)
     last_heading, last_depth, last_going = legs[-1]
     u = _unit(last_heading + bias)
     n = np.array([u[1], -u[0]])
-    prev = independent_lap(bathy, p, legs[:-1], bias, offset)  # the last leg's start
+    prev = independent_lap(bathy, p, legs[:-1], bias, offset, reach)  # the last leg's start
     ends = []
     for w in (-eps, eps):
         q = bathy.first_crossing(*(prev + w * n), last_heading + bias, last_depth - offset,
-                                 last_going, max_distance=200.0, step=0.05)
-        ends.append(float(n @ (independent_lap(bathy, q, legs, bias, offset) - p)))
+                                 last_going, max_distance=reach, step=0.05)
+        ends.append(float(n @ (independent_lap(bathy, q, legs, bias, offset, reach) - p)))
     return (ends[1] - ends[0]) / (2 * eps), p
 
 
@@ -358,8 +358,10 @@ def test_cli_certifies_and_writes_stability(mission_file, tmp_path, capsys):
     (c,) = doc["cycles"]
     assert set(c) >= {"id", "certified", "lap_factor", "capture_radius", "failed"}
     assert c["id"] == "tri" and c["certified"] and c["failed"] is None
-    lo, hi = c["lap_factor"]
-    assert 0 <= lo <= hi < 1 and c["capture_radius"] > 0
+    lo, hi = c["lap_factor"]  # signed
+    mlo, mhi = c["lap_factor_magnitude"]
+    assert -1 < lo <= hi < 1 and c["capture_radius"] > 0
+    assert 0 <= mlo <= mhi < 1 and mhi == pytest.approx(max(abs(lo), abs(hi)), abs=1e-5)
     written = target.read_text()
     original = mission_file.read_text()
     assert "# the triangle of test_certify" in written and "# a trailing comment" in written
@@ -370,7 +372,7 @@ def test_cli_certifies_and_writes_stability(mission_file, tmp_path, capsys):
     m = load_mission(target)
     assert os.path.samefile(m.bathymetry, tmp_path / "tri_bathy.tif")
     s = m.stability["tri"]
-    assert s.certified and s.lap_factor == pytest.approx(hi) and \
+    assert s.certified and s.lap_factor == pytest.approx(mhi) and \
         s.capture_radius == pytest.approx(c["capture_radius"])
     # certifying the copy again updates the map in place (one stability: block)
     again = out_dir / "again.yaml"
@@ -475,3 +477,106 @@ def test_the_process_still_rounds_to_nearest_after_codac(certified):
     _codac()
     assert repr(sum([0.1] * 10)) == "0.9999999999999999"  # 1.0000000000000007 rounding up
     assert 1.0 / 3.0 == 0.3333333333333333
+
+
+def test_a_lap_that_flips_the_side_is_certified_with_a_negative_lap_factor(tmp_path, capsys):
+    """On a polygon lake the list 90, 315, 225 closes on a cycle whose lap map reverses the
+    isobath (an error east of the fixed point comes back west of it): the certified lap
+    factor is negative and brackets an independent signed finite difference of the lap; the
+    text and the JSON say it signed, never as its magnitude."""
+    from discover.cycles import fixed_points
+    from discover.lapmap import Isobath
+    from discover.synthetic import polygon_bottom
+
+    shore = [(0, 0), (360, -20), (440, 160), (280, 300), (100, 260), (-40, 140)]
+    bottom = polygon_bottom(shore, bounds=(-60, -40, 460, 320), resolution=4.0, slope=0.05,
+                            max_depth=8.0, smooth=20.0)
+    (found,) = [c for c in fixed_points(Isobath(bottom, 3.0), (90.0, 315.0, 225.0))]
+    n = len(found.bounces)
+    zones = ", ".join(f"z{i}: [{p[0]:.4f}, {p[1]:.4f}]" for i, p in enumerate(found.bounces))
+    legs = "\n".join(
+        f"    - {{from: z{i}, to: z{(i + 1) % n}, heading: {h}, until: {{crosses: 3.0, "
+        f"going: {'deeper' if g > 0 else 'shallower'}}}}}"
+        for i, (h, g) in enumerate(zip(found.headings, found.goings)))
+    text = f"gozone: 1\nname: flip\nzones: {{{zones}}}\ncycles:\n  c:\n{legs}\n"
+    cert = certify_cycle(parse_mission(text, "flip.yaml"), "c", bottom)
+    assert cert.certified, cert.reason
+    lo, hi = cert.derivative
+    assert -1 < lo <= hi < 0
+    legs3 = [(h, 3.0, "deeper" if g > 0 else "shallower")
+             for h, g in zip(found.headings, found.goings)]
+    fd, _ = independent_factor(bottom, legs3, tuple(found.bounces[0]), eps=0.5, reach=1000.0)
+    assert lo - 1e-6 <= fd <= hi + 1e-6 and fd < 0
+    # the command: JSON and text signed
+    write_geotiff(tmp_path / "lake.tif", bottom)
+    path = tmp_path / "flip.yaml"
+    path.write_text(text.replace("name: flip\n", "name: flip\nbathymetry: lake.tif\n"))
+    assert main(["certify", str(path), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    jlo, jhi = doc["cycles"][0]["lap_factor"]
+    assert jlo <= jhi < 0 and jlo == pytest.approx(lo, abs=1e-5)
+    assert main(["certify", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert f"lap factor in [{jlo:.4g}, {jhi:.4g}]" in out and "changes side" in out
+    assert "constant per leg" in out and "instantly" in out
+
+
+TWO = TRIANGLE.replace("zones: {a: [-17, 33], b: [8, 58], c: [8, 18]}",
+                       "zones: {a: [-17, 33], b: [8, 58], c: [8, 18], a2: [-17, 43], "
+                       "b2: [8, 68], c2: [8, 28]}") + """\
+  tri2:
+    - {from: a2, to: b2, heading: 45, until: {crosses: 2.4, going: deeper}}
+    - {from: b2, to: c2, heading: 180, until: {crosses: 1.6, going: shallower}}
+    - {from: c2, to: a2, heading: 300, until: {crosses: 2.0, going: deeper}}
+transitions:
+  - {from: a, to: a2, heading: 0, until: {elapsed: 10}}
+  - {from: a2, to: a, heading: 180, until: {elapsed: 10}}
+"""
+
+
+def test_a_certified_mission_holds_what_was_certified(tmp_path, parabola_bottom, capsys):
+    """certify -o on one cycle keeps the other's certificate; survey all plans only the
+    certified cycles (unless asked), says which it left out; check warns of the other."""
+    import io
+    import contextlib
+
+    write_geotiff(tmp_path / "bottom.tif", parabola_bottom)
+    source = tmp_path / "two.yaml"
+    source.write_text(TWO.replace("detection:", "bathymetry: bottom.tif\ndetection:"))
+    target = tmp_path / "two_certified.yaml"
+    assert main(["certify", str(source), "-o", str(target)]) == 0
+    m = load_mission(target)
+    assert m.stability["tri"].certified and m.stability["tri2"].certified
+    # the second run certifies tri2 only, and fails it: tri's certificate stays
+    assert main(["certify", str(source), "tri2", "--depth-error", "0.5", "-o",
+                 str(target)]) == 1
+    m = load_mission(target)
+    assert m.stability["tri"].certified and not m.stability["tri2"].certified
+    capsys.readouterr()
+
+    def query(text):
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            code = main(["query", str(target), text, "--json"])
+        return code, json.loads(out.getvalue())
+
+    code, plan = query("survey all")
+    assert code == 0
+    looped = {s.get("cycle") for s in plan["steps"] if s.get("cycle")}
+    assert looped == {"tri"}, plan["steps"]
+    assert any("tri2" in n and "uncertified" in n for n in plan["notes"])
+    code, plan = query("survey all including uncertified 2 times")
+    assert code == 0
+    assert {s.get("cycle") for s in plan["steps"] if s.get("cycle")} == {"tri", "tri2"}
+    # check: one warning, for the uncertified cycle
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert main(["check", str(target), "--strict"]) == 1
+    warned = [line for line in out.getvalue().splitlines() if "not certified" in line]
+    assert len(warned) == 1 and "tri2" in warned[0], out.getvalue()
+    # a cycle changed since its certificate: the old entry is not carried over
+    moved = tmp_path / "moved.yaml"
+    moved.write_text(source.read_text().replace("b: [8, 58]", "b: [8, 57]"))
+    assert main(["certify", str(moved), "tri2", "-o", str(target)]) == 0
+    m = load_mission(target)
+    assert m.stability["tri2"].certified and "tri" not in m.stability
