@@ -76,6 +76,7 @@ class Report:
     hangs: list = field(default_factory=list)
     limit: Optional[str] = None
     budget_transitions: list = field(default_factory=list)  # the default endurance budget
+    budget_cuts: Optional[float] = None  # the mission's own max_duration, when it can fire
 
     @property
     def status(self) -> str:
@@ -115,6 +116,10 @@ class Report:
                     " (outer bounds: see petri/durations.py)")
                 lines.append(f"  mission duration: {self.duration['min']:.1f} s to "
                              + ("unbounded" if hi is None else f"{hi:.1f} s") + outer)
+            if self.budget_cuts is not None:
+                lines.append(f"  note: max_duration {self.budget_cuts:g} s can end a run in "
+                             "abort (it fires in the proof): the bounds are those of the runs "
+                             "it lets finish")
         if self.dead_transitions is None:
             lines.append("  can never fire: unknown (the search was cut short)")
         elif self.dead_transitions:
@@ -326,6 +331,8 @@ def validate_mission(net: MissionNet, max_states: Optional[int] = None, *,
     if (net.safety or {}).get("max_duration_default"):
         report.budget_transitions = [t.id for t in given.transitions.values()
                                      if t.fault == "max_duration" or t.id == "max_duration"]
+    elif complete and "max_duration" in given.transitions and "max_duration" in fired:
+        report.budget_cuts = given.transitions["max_duration"].interval[0]
     if not complete:
         report.limit = limit_text or f"stopped at {max_states} state classes"
     return report

@@ -416,6 +416,7 @@ def test_twelve_legs_of_ten_point_one_seconds_at_a_fifth_of_a_second():
     tight = build_mission_net(plan, control_period=0.2, safety=Safety(5.0, 0.5, 121.5))
     report = validate_mission(tight)
     assert report.status == "ok" and "max_duration" not in report.dead_transitions
+    assert "note: max_duration 121.5 s can end a run in abort" in report.text()
     # done only while the last arrival is due by 121.5 s, then within one period
     assert report.duration["min"] == pytest.approx(121.2)
     assert report.duration["max"] == pytest.approx(121.7)
@@ -426,7 +427,9 @@ def test_twelve_legs_of_ten_point_one_seconds_at_a_fifth_of_a_second():
     default = build_mission_net(plan, control_period=0.2)
     assert default.safety["max_duration"] == pytest.approx(1.2 * 12 * 10.3)
     assert default.safety["max_duration_default"] is True
-    assert validate_mission(default).duration == validate_mission(net).duration
+    report = validate_mission(default)
+    assert report.duration == validate_mission(net).duration
+    assert "max_duration" in report.dead_transitions and "note:" not in report.text()
 
 
 def test_a_measured_step_lasts_what_its_leg_took():
@@ -520,3 +523,22 @@ def test_the_endurance_clock_does_not_inflate_the_memory_estimate():
     report = validate_mission(with_budget, max_memory=64 * 2**20)
     assert report.status == "ok", report.text()
     assert report.duration == {"min": pytest.approx(400.0), "max": pytest.approx(416.0)}
+
+
+def test_simulated_runs_end_inside_the_validated_bounds(ty_colo):
+    """The simulator, one observation every 0.2 s (the default control period), over the
+    bundled bathymetry: each run's done time lies within validation's duration bounds."""
+    from bathymetry import Bathymetry
+    from gozone_runtime.simulate import SIM_PERIOD, SimOptions, simulate
+    mission, reasoner = ty_colo
+    assert SIM_PERIOD == pytest.approx(mission.control_period)
+    bathy = Bathymetry.load(mission.bathymetry)
+    plan = reasoner.query("loop small_l 1 time")
+    net = build_mission_net(plan, mission)
+    report = validate_mission(net)
+    z = mission.zones[plan.start]
+    for seed in (1, 2):
+        run = simulate(net, (z.east, z.north), bathy, SimOptions(seed=seed))
+        assert run.status == "done", (run.status, run.cause)
+        done = run.fired[-1]["time"]
+        assert report.duration["min"] <= done <= report.duration["max"], (done, report.duration)
