@@ -407,7 +407,7 @@ def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
     endurance : bool
         When ``safety.max_duration`` is None, give the net the default endurance budget:
         :data:`ENDURANCE_FACTOR` x the validated latest done time
-        (:func:`petri.durations.latest_done`), noted ``"max_duration_default": true`` in
+        (:func:`petri.durations.latest_done`) rounded up to the second, noted ``"max_duration_default": true`` in
         :attr:`MissionNet.safety`; none when that time is unbounded (validation then reports
         the hang that makes it so). False: no endurance clock unless the mission sets one.
 
@@ -425,8 +425,8 @@ def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
     ['abort', 'done', 'endurance', 'overdue', 's1_a1_b1', 's2_b1_c1', 's2_b1_c1_arming', 's2_b1_c1_clock', 's2_b1_c1_late']
     >>> net.transitions["arrive_1"].interval, net.transitions["arrive_1"].action.heading
     ((60.0, 60.0), 0.0)
-    >>> net.control_period, net.safety["max_duration"]   # 1.2 x (60.2 + 150) s
-    (0.2, 252.24)
+    >>> net.control_period, net.safety["max_duration"]   # 1.2 x (60.2 + 150) s, rounded up
+    (0.2, 253.0)
     """
     period = control_period if control_period is not None else (
         mission.control_period if mission is not None else DEFAULT_CONTROL_PERIOD)
@@ -441,7 +441,9 @@ def build_mission_net(plan: Plan, mission: Optional[Mission] = None, *,
     latest = latest_done(net)
     if latest is None:
         return net
-    budget = math.ceil(ENDURANCE_FACTOR * latest * 1000.0 - 1e-6) / 1000.0  # ms, never less
+    # whole seconds, never less: a budget finer than the net's own bounds would only make the
+    # TINA export's time unit finer
+    budget = float(math.ceil(ENDURANCE_FACTOR * latest - 1e-9))
     net = _build(*args, replace(safety, max_duration=budget))
     net.safety["max_duration_default"] = True
     return net

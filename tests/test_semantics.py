@@ -309,7 +309,7 @@ def test_tina_export_agrees_with_the_integer_time_brute_force():
     integer-time brute force of test_stateclass finds validation's duration bounds."""
     from test_stateclass import Brute, brute_dates
     net = build_mission_net(small_plan(), timeout_factor=1.5, control_period=1.0)
-    assert net.safety["max_duration"] == pytest.approx(1.2 * (3 + 1 + 3 + 2 + 1))
+    assert net.safety["max_duration"] == 1.2 * (3 + 1 + 3 + 2 + 1)
     report = validate_mission(net)
     assert report.status == "ok", report.text()
     assert report.duration == {"min": 5.0, "max": 10.0}
@@ -425,7 +425,7 @@ def test_twelve_legs_of_ten_point_one_seconds_at_a_fifth_of_a_second():
     assert sup.fired[-1]["time"] == pytest.approx(121.6)
     # the default budget is 1.2 x the latest done: it never cuts a run short
     default = build_mission_net(plan, control_period=0.2)
-    assert default.safety["max_duration"] == pytest.approx(1.2 * 12 * 10.3)
+    assert default.safety["max_duration"] == math.ceil(1.2 * 12 * 10.3) == 149
     assert default.safety["max_duration_default"] is True
     report = validate_mission(default)
     assert report.duration == validate_mission(net).duration
@@ -449,7 +449,7 @@ def test_a_measured_step_lasts_what_its_leg_took():
     assert sup.aborted and sup.abort_reason == "timeout"
     # with the default endurance budget, 1.2 x that latest
     assert build_mission_net(plan, timeout_factor=3.0, control_period=0.2, hysteresis=0.1,
-                             confirm=2).safety["max_duration"] == pytest.approx(48.24)
+                             confirm=2).safety["max_duration"] == 49.0  # 48.24 s up
 
 
 def test_a_measured_duration_the_supervisor_clamps_gives_outer_bounds():
@@ -505,7 +505,7 @@ def test_the_command_line_proves_the_net_for_the_vehicles_period():
     out = Output(io.StringIO())
     _, _, net = validated_net(args, out, observe_period=0.5)
     assert net.control_period == 0.5
-    assert net.safety["max_duration"] == pytest.approx(1.2 * (60.5 + 150.0))
+    assert net.safety["max_duration"] == math.ceil(1.2 * (60.5 + 150.0))
     _, _, net = validated_net(args, out, observe_period=0.1)
     assert net.control_period == 0.2  # the mission's, the longer
 
@@ -518,7 +518,7 @@ def test_the_endurance_clock_does_not_inflate_the_memory_estimate():
     plan = chain_plan([{"elapsed": 5.0}] * 80)
     with_budget = build_mission_net(plan)
     without = build_mission_net(plan, endurance=False)
-    assert with_budget.safety["max_duration"] == pytest.approx(1.2 * 80 * 5.2)
+    assert with_budget.safety["max_duration"] == math.ceil(1.2 * 80 * 5.2)
     assert _class_bytes(with_budget) < 1.5 * _class_bytes(without)
     report = validate_mission(with_budget, max_memory=64 * 2**20)
     assert report.status == "ok", report.text()
