@@ -358,6 +358,28 @@ def test_keepalive_cadence(tmp_path):
                                                     DESIRED_DEPTH: 0.0}
 
 
+def test_keepalive_gap_with_slow_pokes_stays_within_one_and_a_half_periods(tmp_path):
+    """Each uPokeDB here lives about 1.4 s (the fake's four app ticks at 0.35 s): the 2 Hz
+    re-posts need three in flight at once. The re-send gap must stay within 1.5 periods
+    (0.75 s) plus the fakes' start-up jitter, stated by the margin below for the load."""
+    env = tool_env(tmp_path, FAKE_UPOKEDB_TICK="0.35")
+    bridge = RiptideBridge(tools(tmp_path, env=env))
+    try:
+        bridge.command(Command(heading=90.0, speed=1.0))
+        time.sleep(5.0)
+    finally:
+        bridge.close()
+    ts = sorted(r["t"] for r in pokes(tmp_path, DESIRED_HEADING))[:-1]  # (not the final stop)
+    gaps = [b - a for a, b in zip(ts[1:], ts[2:])]  # from the second: the first waits for one
+    load = os.getloadavg()[0] / (os.cpu_count() or 1)
+    # 0.1 s of jitter on a quiet machine; each extra runnable process per core delays a Python
+    # fake's start by up to about 0.25 s more (at most 1 s more in all)
+    margin = 0.1 + min(1.0, 0.25 * max(0.0, load - 1.0))
+    assert len(ts) >= 6, ts
+    assert max(gaps) <= 0.75 + margin, (gaps, load)
+    assert bridge.transport.poke_failures == 0
+
+
 def test_command_changes_propagate(tmp_path):
     bridge = RiptideBridge(tools(tmp_path), depth=1.5)
     try:
@@ -573,7 +595,8 @@ def test_close_stops_threads_and_uxms(tmp_path):
     tr = bridge.transport
     proc, pid = tr._proc, tr.uxms_pid
     threads = [t for t in threading.enumerate() if t.name.startswith("riptide-")]
-    assert len(threads) == 1 + 1 + 3  # keepalive, uXMS reader, poke workers
+    assert len(threads) == 1 + 1 + len(tr._workers)  # keepalive, uXMS reader, poke workers
+    assert len(tr._workers) == 6
     t0 = time.monotonic()
     bridge.close()
     assert time.monotonic() - t0 < 3.0

@@ -361,7 +361,11 @@ class ToolsTransport:
     poke_retries : int
         Retries of a failed poke (while its values are still the latest posted).
     poke_workers : int
-        ``uPokeDB`` processes that may run at once. A poke still running when another value
+        ``uPokeDB`` processes that may run at once (default 6). A uPokeDB lives about a second
+        (connect, four app ticks, exit) and longer on a busy machine, so that the keepalive's
+        2 Hz re-posts need two or three at once; with only three, one slow poke left the
+        next re-post waiting for a free worker (re-send gaps of 1.1 s, 1.5 s under load, for
+        a 0.5 s period). A poke still running when another value
         of one of its variables is posted is killed (its other variables are posted again
         unless superseded too): an old heading never lands after a new one.
     confirm_pokes : bool
@@ -379,7 +383,7 @@ class ToolsTransport:
                  moos_file: Optional[str] = None, uxms: str = "uXMS", upokedb: str = "uPokeDB",
                  subscribe: Sequence[str] = SUBSCRIBED, report_interval: float = 0.2,
                  uxms_args: Optional[Sequence[str]] = None, poke_timeout: float = 3.0,
-                 poke_retries: int = 2, poke_workers: int = 3, confirm_pokes: bool = False,
+                 poke_retries: int = 2, poke_workers: int = 6, confirm_pokes: bool = False,
                  use_pty: bool = True, restart_delay: float = 1.0,
                  env: Optional[Mapping[str, str]] = None, max_backlog: int = 1000):
         if not (0.0 <= report_interval <= 10.0):
