@@ -7,8 +7,15 @@ one array, the seen set is an open-addressing table of state numbers keyed by th
 each state, in net transition order: the same numbering as :func:`petri.explore.explore`'s
 other paths.
 
-The kernel is compiled on first use and cached on disk (``cache=True``), so only a machine's
-first run pays the compilation (a few seconds).
+What it costs: numba compiles the loop once for each token width (uint8, uint16, uint32,
+uint64: the narrowest that holds the net's tokens) on first use, about 7 s of CPU each on the
+2-core machine of docs/benchmarks.md, and caches it on disk (``cache=True``, in
+``__pycache__`` beside this file, or ``NUMBA_CACHE_DIR``); the four cached widths load in
+about a second together, numba's import included. Once running it explores 1.2 to 2 times as
+fast as the numpy loop of :mod:`petri.explore`, which needs about a second for 500,000
+markings: so :func:`petri.explore.explore` comes here only beyond
+:data:`petri.explore.PLAIN_FIRST` markings, where that speed is worth the start-up.
+``python -m petri._bfs_jit`` compiles every width ahead of time (``make setup`` runs it).
 """
 
 from __future__ import annotations
@@ -17,7 +24,7 @@ import importlib.util
 
 import numpy as np
 
-__all__ = ["available", "bfs"]
+__all__ = ["available", "bfs", "warm"]
 
 OK, OVERFLOW = 0, 1
 
@@ -159,3 +166,29 @@ def bfs(initial: np.ndarray, h0: int, in_ptr, in_place, in_weight, d_ptr, d_plac
         _compiled = numba.njit(cache=True, nogil=True)(_bfs)
     return _compiled(initial, np.uint64(h0), in_ptr, in_place, in_weight, d_ptr, d_place,
                      d_value, hash_delta, np.int64(limit), np.int64(top))
+
+
+def warm() -> list:
+    """Compile (or load from the cache) the loop for every token width; returns the widths.
+
+    A one-place net with no transition, explored once per width: what set-up runs so that no
+    user's first ``gozone validate --pnml`` waits for the compiler."""
+    if not _AVAILABLE:
+        return []
+    empty = np.zeros(1, np.int64)
+    done = []
+    for dtype in (np.uint8, np.uint16, np.uint32, np.uint64):
+        bfs(np.zeros(1, dtype), 0, empty, np.zeros(0, np.int64), np.zeros(0, np.int64),
+            empty, np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.uint64), -1,
+            int(min(np.iinfo(dtype).max, 1 << 62)))
+        done.append(np.dtype(dtype).name)
+    return done
+
+
+if __name__ == "__main__":  # pragma: no cover - the set-up's warm-up
+    import time
+
+    began = time.process_time()
+    widths = warm()
+    print(f"petri._bfs_jit: {', '.join(widths) or 'numba not installed, nothing'} compiled "
+          f"or loaded in {time.process_time() - began:.1f} s of CPU")

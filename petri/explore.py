@@ -49,13 +49,23 @@ from __future__ import annotations
 
 import os
 from array import array
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Mapping, Optional
 
 import numpy as np
 
 from . import _bfs_jit
 from .ptnet import PtNet
+
+#: Markings the numpy loop (:class:`_Exploration`) stores before the compiled one
+#: (:mod:`petri._bfs_jit`) takes over, starting again. Measured on 2 busy cores: the numpy
+#: loop does 350,000 to 1,000,000 markings a second, the compiled loop 1.2 to 2 times that
+#: once compiled, but compiling it costs about 7 s of CPU for each token width on a machine's
+#: first run (cached after, and warmed by ``python -m petri._bfs_jit`` at set-up). Below this
+#: size a net is done in a few seconds without numba even being imported; above it the
+#: compiled loop's speed is worth its start-up. 0: always the compiled loop (the tests that
+#: check it against the numpy one).
+PLAIN_FIRST = 1_000_000
 
 __all__ = ["explore", "Reachability", "ReachabilityGraph", "DEFAULT_MAX_STATES",
            "default_max_memory", "state_bytes", "memory_text", "parse_memory"]
@@ -374,12 +384,25 @@ def explore(net: PtNet, max_states: Optional[int] = DEFAULT_MAX_STATES, *,
                                  f"not {tokens!r}")
         marking = {p: initial.get(p, 0) for p in marking}
     compiled = _CompiledNet(net)
-    if not graph and _bfs_jit.available():
-        return _explore_compiled(compiled, list(marking.values()), max_states, max_memory)
+    start = list(marking.values())
+    if graph or not _bfs_jit.available():
+        return _explore_plain(compiled, start, max_states, graph, max_memory)
+    if PLAIN_FIRST > 0 and (max_states is None or max_states > PLAIN_FIRST):
+        # the numpy loop first: most nets end before numba would have loaded its loop
+        first = _explore_plain(compiled, start, PLAIN_FIRST, False, max_memory)
+        if first.complete or first.stopped_by == "memory":
+            return replace(first, max_states=max_states)
+        return _explore_compiled(compiled, start, max_states, max_memory)  # from the start
+    if PLAIN_FIRST > 0:  # a limit the numpy loop reaches first
+        return _explore_plain(compiled, start, max_states, False, max_memory)
+    return _explore_compiled(compiled, start, max_states, max_memory)
+
+
+def _explore_plain(compiled: "_CompiledNet", start: list, max_states: Optional[int],
+                   graph: bool, max_memory: Optional[int]) -> Reachability:
     for seed in range(1, 5):
         try:
-            return _Exploration(compiled, list(marking.values()), max_states, graph, seed,
-                                max_memory).run()
+            return _Exploration(compiled, start, max_states, graph, seed, max_memory).run()
         except _HashCollision:
             continue  # a 64-bit collision: try with other hash coefficients
     raise RuntimeError("four independent 64-bit hash collisions: this should not happen")

@@ -48,5 +48,8 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ] || ! .venv/bin/python -
   echo "$want" > "$stamp"
 fi
 .venv/bin/python -c 'import janus_swi' || { log "janus-swi does not import"; exit 1; }
+# numba's compiled exploration loop, every token width, ahead of the first `validate --pnml`
+# (about half a minute the first time, a second when cached)
+.venv/bin/python -m petri._bfs_jit >&2 || log "the compiled exploration loop did not build: the plain one is used"
 bash scripts/setup-ros.sh   # ROS1 (Debian's packages) for the Folaga adapter, rosbags
 log "ready: .venv/bin/gozone (SWI-Prolog: $(command -v swipl); put $swibin on PATH to run swipl yourself)"

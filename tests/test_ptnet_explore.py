@@ -433,7 +433,11 @@ def test_hash_collisions_are_caught_and_the_run_restarted(monkeypatch, small):
     # The compiled loop compares every hash hit with the stored marking: colliding hashes
     # only make its probes longer, never its answer wrong.
     if _bfs_jit.available():
-        assert _summary(explore(net)) == reference
+        explore_module.PLAIN_FIRST, saved = 0, explore_module.PLAIN_FIRST
+        try:
+            assert _summary(explore(net)) == reference
+        finally:
+            explore_module.PLAIN_FIRST = saved
 
 
 def _summary(r):
@@ -447,7 +451,8 @@ def _summary(r):
 @pytest.mark.parametrize("max_states", [None, 1, 7, 300])
 @pytest.mark.parametrize("name", ["weights", "mutex with deadlock", "self-loops",
                                   "no transition", "counter", "philosophers", "big tokens"])
-def test_compiled_loop_agrees_with_the_numpy_explorer(name, max_states):
+def test_compiled_loop_agrees_with_the_numpy_explorer(name, max_states, monkeypatch):
+    monkeypatch.setattr(explore_module, "PLAIN_FIRST", 0)  # the compiled loop, whatever size
     nets = dict(HAND_MADE)
     nets["counter"] = build("counter", {"p": 1, "q": 0, "r": 2},
                             {"t": ({"p": 1}, {"p": 1, "q": 100}), "u": ({"q": 7, "r": 1},
@@ -716,3 +721,28 @@ def test_pnml_reads_a_big_net_quickly():
     assert len(text) > 5_000_000
     back = parse_pnml(text)
     assert back == net
+
+
+@pytest.mark.skipif(not _bfs_jit.available(), reason="numba is not installed")
+@pytest.mark.parametrize("max_states", [None, 50, 100, 500])
+def test_the_compiled_loop_takes_over_only_beyond_plain_first(monkeypatch, max_states):
+    """Small nets never wait for numba's compiler; past PLAIN_FIRST markings the compiled
+    loop starts again and gives the plain loop's answer."""
+    calls = []
+    real = _bfs_jit.bfs
+
+    def counted(*args):
+        calls.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(_bfs_jit, "bfs", counted)
+    net = philosophers(6)  # 729 markings
+    reference = _summary(explore_module._Exploration(
+        explore_module._CompiledNet(net), list(net.initial_marking().values()), max_states,
+        False, 1).run())
+    monkeypatch.setattr(explore_module, "PLAIN_FIRST", 1000)
+    assert _summary(explore(net, max_states=max_states)) == reference and not calls
+    monkeypatch.setattr(explore_module, "PLAIN_FIRST", 100)
+    result = explore(net, max_states=max_states)
+    assert _summary(result) == reference and result.max_states == max_states
+    assert bool(calls) == (max_states is None or max_states > 100)
