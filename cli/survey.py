@@ -82,15 +82,15 @@ def register_discover(sub) -> None:
     c.add_argument("--max-cycles", type=positive_int, default=6, metavar="N",
                    help="cycles in the mission at most (default 6)")
     c.add_argument("--min-side", type=non_negative, default=None, metavar="M",
-                   help="drop cycles with a side shorter than this, metres (default: 3%% of "
-                        "the survey's extent, at least 4 grid cells: 39 m on a 1.3 km lake)")
+                   help="drop cycles with a side shorter than this, metres (default: 2%% of "
+                        "the survey's extent, at least 2 grid cells: 26 m on a 1.3 km lake)")
     c.add_argument("--min-distance", type=non_negative, default=None, metavar="M",
                    help="drop cycles closer than this to a better one (Hausdorff distance "
-                        "of the tracks), metres (default: 2.3%% of the extent, at least 3 "
+                        "of the tracks), metres (default: 2%% of the extent, at least 2 "
                         "cells)")
     c.add_argument("--min-capture", type=non_negative, default=None, metavar="M",
                    help="drop cycles whose capture radius is below this, metres (default: "
-                        "0.75%% of the extent, at least 2 cells)")
+                        "1%% of the extent, at least 1 cell)")
     c.add_argument("--min-angle", type=non_negative, default=20.0, metavar="DEG",
                    help="drop cycles with a leg meeting or leaving the isobath at a smaller "
                         "angle, degrees (default 20)")

@@ -7,14 +7,17 @@ lengths everything is measured by,
 - the *cell*: the grid's node spacing (what the survey can tell apart), and
 - the *extent*: the longer side of the box holding the survey's known nodes,
 
-and derives from them every default the user did not give in metres:
+and derives from them every default the user did not give in metres. The extent decides
+on any real survey (its cell only sets a floor, a couple of cells, below which nothing the
+grid shows is trustworthy), so that one survey read from formats of different resolutions (a
+grid, its points triangulated finer) is filtered alike:
 
 ===================  ============================================  ==========================
 what                 default                                       bundled lake (2 m, 1.3 km)
 ===================  ============================================  ==========================
-shortest side        ``max(4 cells, 3 % of the extent)``           39 m
-distance of cycles   ``max(3 cells, 2.3 % of the extent)``         30 m
-capture radius       ``max(2 cells, 0.75 % of the extent)``        9.8 m
+shortest side        ``max(2 cells, 2 % of the extent)``           26 m
+distance of cycles   ``max(2 cells, 2 % of the extent)``           26 m
+capture radius       ``max(1 cell, 1 % of the extent)``            13 m
 capture searched to  ``min(half the shortest side, 20 % extent)``  260 m at most
 sensor swath         ``max(2 cells, extent / 65)``                 20 m
 transition length    the extent                                    1.3 km
@@ -33,7 +36,7 @@ Examples
 --------
 >>> s = SurveyScale(cell=2.0, extent=1300.0, perimeter=4400.0)
 >>> round(s.min_side, 1), round(s.min_distance, 1), round(s.min_capture, 2), round(s.swath, 1)
-(39.0, 29.9, 9.75, 20.0)
+(26.0, 26.0, 13.0, 20.0)
 >>> s10 = SurveyScale(cell=20.0, extent=13000.0, perimeter=44000.0)
 >>> round(s10.min_side / s.min_side, 6), round(s10.max_lap(1.0) / s.max_lap(1.0), 6)
 (10.0, 10.0)
@@ -87,17 +90,17 @@ class SurveyScale:
     @property
     def min_side(self) -> float:
         """Shortest leg a kept cycle may have."""
-        return max(4.0 * self.cell, 0.03 * self.extent)
+        return max(2.0 * self.cell, 0.02 * self.extent)
 
     @property
     def min_distance(self) -> float:
         """Hausdorff distance under which a cycle is dropped for a better one."""
-        return max(3.0 * self.cell, 0.023 * self.extent)
+        return max(2.0 * self.cell, 0.02 * self.extent)
 
     @property
     def min_capture(self) -> float:
         """Smallest capture radius of a kept cycle."""
-        return max(2.0 * self.cell, 0.0075 * self.extent)
+        return max(self.cell, 0.01 * self.extent)
 
     @property
     def max_capture(self) -> float:
