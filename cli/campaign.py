@@ -13,8 +13,8 @@ import os
 import sys
 
 from .common import (EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, EXIT_TERMINATED, EXIT_USAGE,
-                     Terminated, UsageError, add_executor_options, interrupted_code, pair,
-                     positive_int)
+                     Progress, Terminated, UsageError, add_executor_options, interrupted_code,
+                     pair, positive_int)
 from .loading import load_bathymetry, validated_net
 
 
@@ -243,8 +243,17 @@ def cmd_campaign(args, out) -> int:
             raise UsageError(f"{args.output}: writing Parquet needs pyarrow (pip install "
                              f"pyarrow), or name a .csv file") from None
     show = None
+    ticker = None  # piped or logged: a line every 10 s (the bar is for a terminal)
     if not args.json and sys.stderr.isatty():
         show = progress_bar(sys.stderr)
+    elif not args.json and not sys.stderr.isatty():
+        ticker = Progress("campaign")
+        ticker.say("starting the workers")
+
+        def show(done: int, total: int) -> None:
+            ticker.say(f"flying {args.runs} runs")
+            ticker.count(done, total, "runs")
+        ticker.__enter__()
     started = time.monotonic()
     slots: list = [None] * args.runs      # filled as runs finish: kept if the campaign stops
     workers, where, startup = 0, args.scheduler or "local", None
@@ -265,10 +274,12 @@ def cmd_campaign(args, out) -> int:
     except SchedulerLost as exc:
         stopped = (f"stopped: the dask scheduler at {exc.address} is gone", EXIT_USAGE)
     finally:
+        if ticker is not None:
+            ticker.__exit__(None, None, None)
         if in_main:
             signal.signal(signal.SIGTERM, old_term)
     if stopped is not None:
-        if show is not None:
+        if show is not None and ticker is None:
             sys.stderr.write("\n")
         # what is written now is all the campaign keeps: not to be cut short by a second signal
         ignored = {k: signal.signal(k, signal.SIG_IGN) for k in (signal.SIGINT, signal.SIGTERM)} \

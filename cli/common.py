@@ -17,6 +17,7 @@ import math
 import os
 import re
 import sys
+from typing import Optional
 
 __all__ = ["EXIT_OK", "EXIT_NEGATIVE", "EXIT_USAGE", "EXIT_LIMIT", "EXIT_INTERNAL", "UsageError",
            "Terminated", "EXIT_INTERRUPTED", "EXIT_TERMINATED", "interrupted_code",
@@ -312,3 +313,109 @@ def print_error(out: Output, wants_json: bool, message: str, code: int) -> int:
     if wants_json and not out.json_done:
         out.json({"status": "error", "error": message, "exit": code})
     return code
+
+
+# --- progress on long work ------------------------------------------------------------------
+class Progress:
+    """Feedback on long work, on stderr (stdout keeps the answer, or the one JSON document).
+
+    On a terminal a status line is redrawn every second (``discover: searching... 12 s``); piped
+    or logged, one whole line every ``every`` seconds (10 s: a log shows the command is alive
+    and how far it got). Short work prints nothing: the first line comes after one period.
+    :meth:`say` sets what is being done, :meth:`count` how far (``done``/``total`` ``unit``,
+    with the rate and the time left). A daemon thread draws; :meth:`tick` is that drawing,
+    callable with a test's own clock. ``quiet`` (under ``--json``) draws nothing.
+
+    >>> import io
+    >>> log = io.StringIO()
+    >>> p = Progress("certify", stream=log, tty=False, clock=lambda: 0.0, thread=False)
+    >>> p.say("cycle nw")
+    >>> p.tick(5.0), p.tick(10.0), p.tick(15.0)
+    (False, True, False)
+    >>> log.getvalue()
+    'certify: cycle nw (10 s)\\n'
+    """
+
+    def __init__(self, what: str, stream=None, *, tty: Optional[bool] = None,
+                 every: float = 10.0, clock=None, thread: bool = True, quiet: bool = False):
+        import time as _time
+        self.what = what
+        self.stream = stream if stream is not None else sys.stderr
+        if tty is None:
+            try:
+                tty = self.stream.isatty()
+            except (AttributeError, ValueError):
+                tty = False
+        self.tty = tty
+        self.every = 1.0 if tty else every
+        self.clock = clock or _time.monotonic
+        self.started = self.clock()
+        self.detail = ""
+        self.done = self.total = None
+        self.unit = ""
+        self._last = self.started
+        self._drawn = False
+        self._stop = None
+        self._thread = thread
+        self.quiet = quiet  # --json: stderr holds errors only
+
+    def say(self, detail: str) -> None:
+        self.detail = detail
+
+    def count(self, done: int, total: int, unit: str = "") -> None:
+        self.done, self.total, self.unit = done, total, unit
+
+    def line(self, now: float) -> str:
+        elapsed = now - self.started
+        parts = [self.detail] if self.detail else []
+        if self.total:
+            frac = self.done / self.total
+            text = f"{self.done}/{self.total} {self.unit}".rstrip() + f" ({100 * frac:.0f}%"
+            if self.done and elapsed > 0:
+                left = elapsed * (self.total - self.done) / self.done
+                text += f", {left:.0f} s left"
+            parts.append(text + ")")
+        body = ", ".join(parts) if parts else "working"
+        return f"{self.what}: {body} ({elapsed:.0f} s)"
+
+    def tick(self, now: Optional[float] = None) -> bool:
+        """Draw if a period has passed; whether it drew."""
+        now = self.clock() if now is None else now
+        if self.quiet or now - self._last < self.every - 1e-9:
+            return False
+        self._last = now
+        try:
+            if self.tty:
+                self.stream.write("\r\033[K" + self.line(now))
+            else:
+                self.stream.write(self.line(now) + "\n")
+            self.stream.flush()
+        except (OSError, ValueError):  # a closed or vanished stderr: no feedback, no failure
+            return False
+        self._drawn = True
+        return True
+
+    def __enter__(self) -> "Progress":
+        if self._thread:
+            import threading
+            self._stop = threading.Event()
+
+            def draw():
+                while not self._stop.wait(0.25):
+                    self.tick()
+            threading.Thread(target=draw, name=f"gozone-progress-{self.what}",
+                             daemon=True).start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._stop is not None:
+            self._stop.set()
+        if self.tty and self._drawn:
+            try:
+                self.stream.write("\r\033[K")
+                self.stream.flush()
+            except (OSError, ValueError):
+                pass
+
+
+__all__ += ["Progress"]

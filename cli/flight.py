@@ -18,7 +18,7 @@ import time
 import xmlrpc.client
 from typing import Optional
 
-from .common import (EXIT_NEGATIVE, EXIT_OK, Terminated, UsageError, fault_spec, fraction,
+from .common import (EXIT_NEGATIVE, EXIT_OK, Progress, Terminated, UsageError, fault_spec, fraction,
                      interrupted_code, max_steps_option, non_negative, pair, positive,
                      print_error)
 from .loading import folaga_params, load_bathymetry, validated_net
@@ -397,7 +397,7 @@ def _run_folaga(args, out, journal) -> int:
             watchdog.stop()
         return EXIT_NEGATIVE
     mission, plan, net = found
-    vehicle = sup = None
+    vehicle = sup = view = result = None
     # SIGTERM (systemd, roslaunch's escalation, kill) stops like Ctrl-C: through the `finally`
     # below, which stops the thrust, and `gozone: interrupted`.
     previous_term = _sigterm_interrupts()
@@ -411,21 +411,27 @@ def _run_folaga(args, out, journal) -> int:
             vehicle = FolagaROS(origin=mission.origin,
                                 sensor_timeout=mission.safety.sensor_timeout,
                                 settings=settings)
-            if watchdog is not None:  # up before the first command, or no run
-                watchdog.wait_up()
-            vehicle.wait_ready()
+            with Progress("run", quiet=args.json) as progress:  # a start-up wait can take a while
+                if watchdog is not None:  # up before the first command, or no run
+                    progress.say("waiting for the watchdog node")
+                    watchdog.wait_up()
+                progress.say("waiting for the Folaga: ROS time, its compass, its echosounder")
+                vehicle.wait_ready()
         except (FolagaConfigError, FolagaError, RuntimeError) as exc:
             raise UsageError(str(exc)) from None
         # the compass is watched too: a silent one aborts (compass_lost)
         sup = (Supervisor.resume(journal, expect=net) if args.resume
                else Supervisor(net, journal=journal, sensors=("echosounder", "compass")))
         vehicle.set_state_source(lambda: {**sup.state(), "marking": {sup.place: 1}})
+        view = _vehicle_view(args, out, mission, plan, net, journal, sup)
         first: list = []
         forwarded = [0]
 
         def watch(obs, cmd):
             if not first:
                 first.append(obs.t)
+            if view is not None:
+                view.observe(obs, cmd, sup)
             new = vehicle.events[forwarded[0]:]  # a plain list, only ever appended to
             forwarded[0] += len(new)
             for e in new:
@@ -444,17 +450,21 @@ def _run_folaga(args, out, journal) -> int:
             vehicle.close()
         if sup is not None:
             sup.close()
+        if view is not None:
+            _end_vehicle_view(view, result)
         rospy.signal_shutdown("gozone run is over")
         if watchdog is not None:  # the Folaga is stopped: the watchdog has nothing to guard
             watchdog.stop()
         if previous_term is not None:
             signal.signal(signal.SIGTERM, previous_term)
-    return _report_run(out, args, "folaga", result, sup, first, vehicle.events, resumed_from,
-                       journal, own_events=("echosounder", "compass"))
+    code = _report_run(out, args, "folaga", result, sup, first, vehicle.events, resumed_from,
+                       journal, own_events=("echosounder", "compass"), mcap=view_log(view))
+    _linger(args, view)
+    return code
 
 
 def _report_run(out, args, name, result, sup, first, vehicle_events, resumed_from, journal,
-                own_events=()) -> int:
+                own_events=(), mcap=None) -> int:
     """Print what a run on a real vehicle did; the exit code.
 
     The vehicle's stamps are its own clock (ROS time, often seconds since 1970): the text
@@ -467,7 +477,7 @@ def _report_run(out, args, name, result, sup, first, vehicle_events, resumed_fro
                   "cause": cause, "started": first[0] if first else None,
                   "fired": result.fired, "events": result.events,
                   "vehicle_events": list(vehicle_events), "observations": result.observations,
-                  "resumed_from": resumed_from, "journal": journal})
+                  "resumed_from": resumed_from, "journal": journal, "mcap": mcap})
     else:
         t0 = first[0] if first else 0.0
         clock = "ROS time" if name == "folaga" else "host clock"
@@ -483,6 +493,8 @@ def _report_run(out, args, name, result, sup, first, vehicle_events, resumed_fro
             if not e["kind"].startswith(own_events or ("\0",)):
                 out.text(f"event at {e['t'] - t0:.1f} s: {e['kind']}: {e['message']}")
         out.text(f"journal: {journal}")
+        if mcap:
+            out.text(f"mcap: {mcap}")
     return EXIT_OK if result.status == "done" else EXIT_NEGATIVE
 
 
@@ -509,9 +521,9 @@ def _run_riptide(args, out, journal) -> int:
     found = validated_net(args, out, observe_period=RIPTIDE_PERIOD)
     if found is None:
         return EXIT_NEGATIVE
-    mission, _, net = found
+    mission, plan, net = found
     previous_term = _sigterm_interrupts()
-    bridge = sup = None
+    bridge = sup = view = result = None
     pending: queue.SimpleQueue = queue.SimpleQueue()  # every event, from any thread
 
     def forward():
@@ -533,12 +545,15 @@ def _run_riptide(args, out, journal) -> int:
             raise UsageError(f"cannot reach the Riptide's MOOSDB: {exc}") from None
         sup = (Supervisor.resume(journal, expect=net) if args.resume
                else Supervisor(net, journal=journal, sensors=("echosounder", "compass")))
+        view = _vehicle_view(args, out, mission, plan, net, journal, sup)
         first: list = []
 
         def watch(obs, cmd):
             if not first:
                 first.append(obs.t)
             forward()
+            if view is not None:
+                view.observe(obs, cmd, sup)
 
         resumed_from = len(sup.fired) if args.resume else None
         result = run_loop(sup, bridge, period=RIPTIDE_PERIOD, t_max=math.inf,
@@ -550,13 +565,17 @@ def _run_riptide(args, out, journal) -> int:
         if sup is not None:
             forward()
             sup.close()
+        if view is not None:
+            _end_vehicle_view(view, result)
         if previous_term is not None:
             signal.signal(signal.SIGTERM, previous_term)
-    return _report_run(out, args, "riptide", result, sup, first,
+    code = _report_run(out, args, "riptide", result, sup, first,
                        [{"t": e["t"], "kind": e["kind"], "message": ", ".join(
                            f"{k}={v}" for k, v in e.items() if k not in ("t", "kind", "seq"))}
                         for e in bridge.events], resumed_from, journal,
-                       own_events=("riptide_",))
+                       own_events=("riptide_",), mcap=view_log(view))
+    _linger(args, view)
+    return code
 
 
 def _check_moos_tools() -> None:
@@ -810,6 +829,33 @@ def _linger(args, view, ended: bool = True) -> None:
         view.live.stop()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _vehicle_view(args, out, mission, plan, net, journal, sup):
+    """The view of a run on a real vehicle: its MCAP log beside the journal (always), the
+    live server with --live; no track (a vehicle does not know where it is)."""
+    from gozone_runtime.view import mcap_beside
+
+    mcap = getattr(args, "mcap", None) or mcap_beside(journal, args.resume)
+    view = _open_view(args, out, mission, plan, net, None, mcap, None)
+    view.log_path = mcap
+    view.attach(sup)
+    return view
+
+
+def _end_vehicle_view(view, result) -> None:
+    if result is None:
+        view.end("interrupted", "the run stopped before its end")
+    else:
+        view.end(result.status, getattr(result, "cause", None),
+                 {"status": result.status, "cause": getattr(result, "cause", None),
+                  "fired": result.fired, "events": result.events,
+                  "observations": result.observations})
+
+
+def view_log(view):
+    """The MCAP log a view writes (None without one)."""
+    return getattr(view, "log_path", None)
 
 
 def live_address(text: str):

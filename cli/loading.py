@@ -3,7 +3,7 @@ net, the bathymetry and the Folaga's parameters."""
 
 from __future__ import annotations
 
-from .common import UsageError
+from .common import Progress, UsageError
 
 __all__ = ["plan_and_mission", "validated_net", "load_bathymetry", "folaga_params"]
 
@@ -48,7 +48,9 @@ def validated_net(args, out, observe_period=None):
     if observe_period is not None and observe_period > period:
         period = observe_period
     net = build_mission_net(plan, mission, control_period=period)
-    report = validate_mission(net)
+    with Progress("validate", quiet=args.json) as progress:  # a large net takes a while: say so
+        progress.say(f"proving the mission net ({len(net.places)} places)")
+        report = validate_mission(net)
     if report.status != "ok":
         if args.json:
             out.json({"status": "refused", "reason": "the mission net has defects",

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import os
 
-from .common import (DOT_DRAWN, EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK, UsageError, max_steps_option,
-                     memory_size, positive_int, write_file)
+from .common import (DOT_DRAWN, EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK, Progress, UsageError,
+                     max_steps_option, memory_size, positive_int, write_file)
 from .loading import plan_and_mission
 
 __all__ = ["register", "cmd_check", "cmd_compile", "cmd_query", "cmd_net", "cmd_validate"]
@@ -194,8 +194,11 @@ def cmd_validate(args, out) -> int:
             return EXIT_NEGATIVE
         mission, plan = found
         from petri.explore import default_max_memory
-        report = validate_mission(build_mission_net(plan, mission), args.max_states,
-                                  max_memory=args.max_memory or default_max_memory())
+        net = build_mission_net(plan, mission)
+        with Progress("validate", quiet=args.json) as progress:
+            progress.say(f"proving the mission net ({len(net.places)} places)")
+            report = validate_mission(net, args.max_states,
+                                      max_memory=args.max_memory or default_max_memory())
     if args.json:
         out.json(report.to_dict())
     else:

@@ -15,8 +15,8 @@ import math
 import os
 import re
 
-from .common import (EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, UsageError, add_executor_options,
-                     non_negative, positive, positive_int)
+from .common import (EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, Progress, UsageError,
+                     add_executor_options, non_negative, positive, positive_int)
 from .loading import load_bathymetry
 
 __all__ = ["register", "cmd_discover", "discover", "flies", "cmd_certify", "write_stability"]
@@ -380,12 +380,16 @@ def cmd_discover(args, out) -> int:
                         min_depth=args.min_depth, min_capture=args.min_capture,
                         min_angle=args.min_angle, smooth=args.smooth, map=mapper)
 
-    if args.scheduler or args.workers:
-        from campaign.executor import open_executor_from_args
-        with open_executor_from_args(args) as ex:
-            found = run(ex.map)
-    else:
-        found = run(map)
+    with Progress("discover", quiet=args.json) as progress:
+        progress.say(f"searching stable cycles at {len(isobaths)} isobath(s)")
+        if args.scheduler or args.workers:
+            from campaign.executor import open_executor_from_args
+            progress.say("starting the workers")
+            with open_executor_from_args(args) as ex:
+                progress.say(f"searching stable cycles at {len(isobaths)} isobath(s)")
+                found = run(_counted(ex.map, progress))
+        else:
+            found = run(_counted(map, progress))
     cycles, transitions, coverage = found["cycles"], found["transitions"], found["coverage"]
     swath = found["swath"]
 
@@ -595,12 +599,16 @@ def cmd_certify(args, out) -> int:
     from discover.certify import NotCertifiable, certify_cycle
 
     results = []
-    for cid in args.cycles or list(mission.cycles):
-        try:
-            results.append(certify_cycle(mission, cid, bathy, args.heading_error,
-                                         args.depth_error))
-        except NotCertifiable as exc:
-            raise UsageError(f"{args.mission}: {exc}") from None
+    todo = args.cycles or list(mission.cycles)
+    with Progress("certify", quiet=args.json) as progress:
+        for k, cid in enumerate(todo):
+            progress.say(f"proving cycle {cid}")
+            progress.count(k, len(todo), "cycles")
+            try:
+                results.append(certify_cycle(mission, cid, bathy, args.heading_error,
+                                             args.depth_error))
+            except NotCertifiable as exc:
+                raise UsageError(f"{args.mission}: {exc}") from None
     if args.output is not None:
         write_stability(args.mission, args.output, mission, results)
     certified = all(r.certified for r in results)
@@ -753,3 +761,28 @@ def _quoted(path: str) -> str:
     if re.fullmatch(r"[A-Za-z0-9_./+-]+", path):
         return path
     return "'" + path.replace("'", "''") + "'"
+
+
+def _counted(mapper, progress):
+    """``mapper`` (the builtin map or an executor's) that tells ``progress`` how many of the
+    search's tasks are done."""
+    def counted(fn, items):
+        items = list(items)
+        total = len(items)
+        progress.count(0, total, "search tasks")
+        if mapper is map:
+            out = []
+            for k, item in enumerate(items, 1):
+                out.append(fn(item))
+                progress.count(k, total, "search tasks")
+            return out
+        import inspect
+        try:
+            reports = "progress" in inspect.signature(mapper).parameters
+        except (TypeError, ValueError):
+            reports = False
+        if not reports:  # an executor without progress reports: the elapsed time only
+            return mapper(fn, items)
+        return mapper(fn, items, progress=lambda done, n: progress.count(done, n,
+                                                                         "search tasks"))
+    return counted

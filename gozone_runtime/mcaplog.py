@@ -7,8 +7,9 @@ was, the plan JSON, the net's PNML and the bathymetry as attachments; the progra
 seed and the options as metadata (``gozone``).
 
 Crash safety. Messages are written unchunked, each one handed to the operating system at once
-(and fsynced at every firing, as the journal is): a run killed mid-way leaves a file with no
-summary and no footer whose every complete message is still there. :func:`read_log` reads such
+(the file is fsynced when it is closed; the journal, fsynced at every firing, is the durable
+record a resume reads): a run killed mid-way leaves a file with no summary and no footer whose
+every complete message is still there. :func:`read_log` reads such
 a file up to its last complete record and says it was cut (:attr:`LogRecord.cut`).
 """
 
@@ -76,10 +77,9 @@ class McapLog:
         self._seq += 1
         data = json.dumps(message, separators=(",", ":"), allow_nan=False).encode()
         self._w.add_message(self._channel[topic], log_time, data, log_time, self._seq)
-        if topic == "/gozone/events":
-            self._sync()  # firings and alarms are durable, as in the journal
-        else:
-            self._f.flush()
+        # Handed to the operating system now: a killed run loses nothing written. No fsync in
+        # the control loop (the journal is the durable record of the firings).
+        self._f.flush()
 
     def _sync(self) -> None:
         self._f.flush()

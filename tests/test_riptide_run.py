@@ -108,6 +108,14 @@ def test_run_on_the_riptide_through_the_moos_tools(tmp_path):
                                        "DESIRED_DEPTH": 0.0}
     events = [r["event"] for r in journal if r.get("kind") == "event"]
     assert "riptide_final_stop" in events and "riptide_uxms_started" in events
+    # the MCAP log beside the journal: the run's firings, no track (a vehicle has none)
+    from gozone_runtime.mcaplog import read_log
+    assert doc["mcap"] == str(tmp_path / "j.mcap")
+    log = read_log(doc["mcap"])
+    assert log.cut is None and not log.topic("/gozone/track")
+    assert [m["transition"] for m in log.topic("/gozone/events") if m["kind"] == "fire"] == \
+        ["arm_1", "arrive_1", "arrive_2"]
+    assert len(log.topic("/gozone/observation")) == doc["observations"]
 
 
 LONG_MISSION = MISSION.replace("elapsed: 1.5", "elapsed: 20") + \
