@@ -191,11 +191,11 @@ def path_dates(net, tnet: TimeNet, trs, hooks, path) -> Optional[tuple]:
     ub_rows, ub = [], []
     ties = []  # (equality row, measured-duration row, reader's interval)
 
-    def row(*terms):
-        r = [0.0] * n
+    def row(*terms):  # sparse: {variable: coefficient}, index 0 (the start) left out
+        r: dict = {}
         for idx, coef in terms:
             if idx:
-                r[idx - 1] += coef
+                r[idx - 1] = r.get(idx - 1, 0.0) + coef
         return r
 
     def at_most(a, b, c):  # x_a - x_b <= c (index 0: the start, date 0)
@@ -271,9 +271,7 @@ def path_dates(net, tnet: TimeNet, trs, hooks, path) -> Optional[tuple]:
             eq_rows.append(tie)
         else:
             exact = False
-    last = [0.0] * n
-    last[-1] = 1.0
-    least, most = solve(last, eq_rows)
+    least, most = solve({n - 1: 1.0}, eq_rows)
     if least is None:
         return None
     return least, most, exact
@@ -281,18 +279,41 @@ def path_dates(net, tnet: TimeNet, trs, hooks, path) -> Optional[tuple]:
 
 def _solver(n: int, ub_rows: list, ub: list):
     """``solve(c, eq_rows)``: the least and greatest ``c . x`` under the path's inequalities
-    and these equalities (None, None when infeasible; the greatest inf when unbounded)."""
+    and these equalities (None, None when infeasible; the greatest inf when unbounded). Rows
+    are sparse ``{variable: coefficient}``; the inequalities become one sparse matrix once."""
+    import numpy as np
     from scipy.optimize import linprog  # only nets that read measured durations need it
+    from scipy.sparse import csr_matrix
+
+    def matrix(rows):
+        data, cols, ptr = [], [], [0]
+        for r in rows:
+            cols.extend(r)
+            data.extend(r.values())
+            ptr.append(len(cols))
+        return csr_matrix((np.array(data, dtype=float), np.array(cols, dtype=np.int64),
+                           np.array(ptr, dtype=np.int64)), shape=(len(rows), n))
+
+    a_ub = matrix(ub_rows) if ub_rows else None
+    b_ub = np.array(ub, dtype=float) if ub_rows else None
+
+    def vector(r):
+        v = np.zeros(n)
+        for k, c in r.items():
+            v[k] += c
+        return v
 
     def solve(c, eq_rows):
-        kw = dict(A_ub=ub_rows or None, b_ub=ub or None, A_eq=eq_rows or None,
-                  b_eq=[0.0] * len(eq_rows) or None, bounds=(0, None), method="highs")
+        c = vector(c) if isinstance(c, dict) else np.asarray(c, dtype=float)
+        kw = dict(A_ub=a_ub, b_ub=b_ub, A_eq=matrix(eq_rows) if eq_rows else None,
+                  b_eq=np.zeros(len(eq_rows)) if eq_rows else None, bounds=(0, None),
+                  method="highs")
         low = linprog(c, **kw)
         if low.status == 2:
             return None, None
         if low.status != 0:
             raise RuntimeError(f"done-time programme: {low.message}")
-        high = linprog([-v for v in c], **kw)
+        high = linprog(-c, **kw)
         if high.status == 3:
             return _tidy(low.fun), math.inf
         if high.status != 0:

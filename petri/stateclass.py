@@ -35,6 +35,7 @@ from __future__ import annotations
 import heapq
 import math
 from collections import deque
+from itertools import compress
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Callable, Optional
@@ -83,17 +84,24 @@ class TimeNet:
 
     def enabled_set(self, marking, allowed, data) -> tuple:
         """The enabled transitions (that ``allowed`` lets fire), in index order: only those
-        consuming from a marked place are looked at."""
+        consuming from a marked place are looked at, each under the one of its input places
+        that feeds the fewest transitions (a place marked all along, such as an endurance
+        clock feeding every step's exit, then costs nothing)."""
         if not hasattr(self, "_consumers"):
+            feeds = [0] * len(self.places)
+            for tr in self.transitions:
+                for p, _ in tr.pre:
+                    feeds[p] += 1
             self._consumers = [[] for _ in self.places]
             for k, tr in enumerate(self.transitions):
-                for p, _ in tr.pre:
-                    self._consumers[p].append(k)
+                if tr.pre:
+                    key = min((p for p, _ in tr.pre), key=lambda p: (feeds[p], p))
+                    self._consumers[key].append(k)
             self._free = [k for k, tr in enumerate(self.transitions) if not tr.pre]
         cand = set(self._free)
-        for p, n in enumerate(marking):
-            if n:
-                cand.update(self._consumers[p])
+        consumers = self._consumers
+        for p in compress(range(len(marking)), marking):  # the marked places, at C speed
+            cand.update(consumers[p])
         return tuple(t for t in sorted(cand) if self.enabled(marking, t) and allowed(t, data))
 
     def enabled(self, marking, t: int) -> bool:
