@@ -200,8 +200,8 @@ def read_log(path) -> LogRecord:
                     footer = True
         except Exception as exc:  # noqa: BLE001 - any short read of a damaged tail
             # (mcap's EndOfFile, struct.error, a JSON message cut inside its data)
-            out.cut = (f"cut short after {count} messages (a record cut in the middle, "
-                       f"{type(exc).__name__}: the run that wrote it did not close it)")
+            out.cut = (f"cut short after {count} messages (no footer: the run that wrote "
+                       f"it did not close it; {type(exc).__name__} at the end)")
             return out
     if not footer:
         out.cut = (f"cut short after {count} messages (no footer: the run that wrote it did "

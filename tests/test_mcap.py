@@ -304,3 +304,52 @@ def test_where_is_the_world_proofs_set_and_holds_the_track(mission_net):
             checked += 1
         previous = step
     assert checked > 100
+
+
+def test_a_run_killed_mid_way_leaves_a_log_that_replays_to_the_kill(tmp_path):
+    """SIGKILL (no chance to close anything): the log has no footer, is read to its last
+    complete message, and replay says it was cut; its firings are the journal's."""
+    import signal
+    import time
+    from gozone_runtime.journal import read_journal
+    journal = tmp_path / "killed.journal"
+    env = dict(os.environ)
+    env.pop("GOZONE_DEBUG", None)
+    proc = subprocess.Popen([sys.executable, "-m", "cli", "run", str(TY_COLO), QUERY,
+                             "--vehicle", "sim", "--journal", str(journal), "--pace", "40"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+    try:
+        end = time.monotonic() + 120
+        while time.monotonic() < end:  # wait for the third firing, then kill
+            fires = []
+            if journal.exists():
+                try:
+                    fires = [r for r in read_journal(journal)[0] if r.get("kind") == "fire"]
+                except Exception:  # a journal being written
+                    pass
+            if len(fires) >= 3:
+                break
+            assert proc.poll() is None, proc.stderr.read()
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    log = tmp_path / "killed.mcap"
+    part = read_log(log)
+    assert part.cut and "no footer" in part.cut
+    recorded = [m["transition"] for m in part.topic("/gozone/events") if m["kind"] == "fire"]
+    fires = [r["transition"] for r in read_journal(journal)[0] if r.get("kind") == "fire"]
+    assert len(recorded) >= 3 and fires[:len(recorded)] == recorded
+    r = replay(mission_net_of(QUERY), log)
+    assert r.cut and r.status == "unfinished" and r.differences == []
+    assert [f["transition"] for f in r.fired] == recorded
+
+
+def mission_net_of(query):
+    from petri.mission_net import build_mission_net
+    from reasoning import Reasoner, load_mission
+    mission = load_mission(TY_COLO)
+    with Reasoner(mission) as r:
+        return build_mission_net(r.query(query), mission)
