@@ -50,7 +50,7 @@ import numpy as np  # noqa: E402
 import snakes  # noqa: E402
 from snakes.nets import StateGraph  # noqa: E402
 
-from petri.explore import explore  # noqa: E402
+from petri.explore import PLAIN_FIRST, explore  # noqa: E402
 from petri.generators import buffer_ring, philosophers, swimming_pool  # noqa: E402
 from petri.pnml import read_pnml  # noqa: E402
 from petri.ptnet import PtNet  # noqa: E402
@@ -152,6 +152,32 @@ def rate_text(states: int, times) -> str:
             f"{states / fastest / 1000:,.0f}k)")
 
 
+def cold_command(net: PtNet, folder: str) -> tuple:
+    """The whole ``gozone validate --pnml`` on ``net`` as a new user runs it the first time:
+    a fresh process, an empty numba cache (its own NUMBA_CACHE_DIR), start-up, PNML reading
+    and the report included. (wall seconds, CPU seconds of the child, exit code)."""
+    import resource
+    import subprocess
+    import tempfile
+
+    from petri.pnml import write_pnml
+
+    path = os.path.join(folder, "net.pnml")
+    write_pnml(net, path)
+    env = dict(os.environ, NUMBA_CACHE_DIR=tempfile.mkdtemp(dir=folder),
+               PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    p = subprocess.run([sys.executable, "-m", "cli", "validate", "--pnml", path],
+                       capture_output=True, text=True, env=env, cwd=folder, timeout=3600)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    if p.returncode not in (0, 1):
+        raise SystemExit(f"gozone validate --pnml failed ({p.returncode}): {p.stderr}")
+    return wall, cpu, p.returncode
+
+
 # -- generated nets -----------------------------------------------------------------------
 
 
@@ -221,13 +247,17 @@ def main(argv=None) -> int:
 
     header = ("| net | source | states | edges | ours (states/s: median (slowest-fastest)) "
               "| plain BFS (states/s: median (slowest-fastest)) "
-              "| SNAKES (states/s) | ours / plain | ours / SNAKES |")
-    rows = [header, "|" + "---|" * 9]
+              "| SNAKES (states/s) | ours / plain | ours / SNAKES "
+              "| cold `gozone validate --pnml`: wall s (CPU s) |")
+    rows = [header, "|" + "---|" * 10]
     print(header)
     print(rows[1])
     failures = []
     ratios = []  # (states, ours / plain, ours / SNAKES) per net
-    explore(philosophers(3), None)  # the compiled loop's first use loads (or compiles) it
+    import tempfile
+    scratch = tempfile.mkdtemp(prefix="gozone-bench-petri-")
+    load_before = os.getloadavg()[0]
+    explore(philosophers(3), None)  # warm-up (the compiled loop too, beyond PLAIN_FIRST)
     for name, source, net in nets(args.quick, args.pnml):
         # Medians of 3 runs, of 7 for short ones (within timer and scheduling noise).
         ours_times, ours = timed(explore, net, None)
@@ -243,14 +273,18 @@ def main(argv=None) -> int:
                             f"SNAKES {snakes_counts or 'unfinished'}")
         ours_rate, plain_rate = ours.states / ours_times[0], plain[0] / plain_times[0]
         snakes_note = "" if finished else f" (prefix: {expanded} states in {budget:g} s)"
+        cold_wall, cold_cpu, _ = cold_command(net, scratch)
         row = (f"| {name} | {source} | {ours.states:,} | {ours.edges:,} "
                f"| {rate_text(ours.states, ours_times)} "
                f"| {rate_text(plain[0], plain_times)} | {snakes_speed:,.0f}{snakes_note} "
-               f"| {ours_rate / plain_rate:.1f}x | {ours_rate / snakes_speed:,.0f}x |")
+               f"| {ours_rate / plain_rate:.1f}x | {ours_rate / snakes_speed:,.0f}x "
+               f"| {cold_wall:.2f} ({cold_cpu:.2f}) |")
         rows.append(row)
         ratios.append((ours.states, ours_rate / plain_rate, ours_rate / snakes_speed))
         print(row, flush=True)
 
+    import shutil
+    shutil.rmtree(scratch, ignore_errors=True)
     big = [r for r in ratios if r[0] >= TARGET_STATES]
     plain_ratios, snakes_ratios = [r[1] for r in big], [r[2] for r in big]
     if big:
@@ -271,9 +305,12 @@ def main(argv=None) -> int:
         f"{np.__version__}, SNAKES {snakes.version}. States per second over the whole "
         "exploration (states, firings and deadlocks counted), the median of 3 runs (7 for "
         "runs under half a second) with the slowest and fastest run's rates beside it. "
-        "Ours is `petri.explore.explore`: its breadth-first loop compiled with numba (loaded "
-        "from numba's cache; one warm-up exploration before the table, so compilation is not "
-        "timed). The plain BFS is the tightest straightforward Python: tuple markings in a "
+        "Ours is `petri.explore.explore`: its numpy breadth-first loop up to "
+        f"{PLAIN_FIRST:,} markings, the loop compiled with numba beyond (loaded from numba's "
+        "cache: one warm-up exploration before the table, so compilation is not timed). The "
+        "last column is the whole command a new user runs the first time, `gozone validate "
+        "--pnml` in a fresh process with an empty numba cache: start-up, reading the PNML, "
+        "exploring and the report, wall and CPU seconds. The plain BFS is the tightest straightforward Python: tuple markings in a "
         "set, a deque, arcs as index lists, a `for` loop that stops at the first short input "
         "place. Ours and the plain BFS agree "
         "on the counts of every net, and SNAKES too where it finished. SNAKES ran at most "
@@ -282,7 +319,9 @@ def main(argv=None) -> int:
         "states or less measure mostly fixed costs (compiling the net to arrays, some numpy "
         "calls: about a millisecond), where the plain BFS can be faster; the targets (100x "
         f"SNAKES, {TARGET_VS_PLAIN:g}x the plain BFS) are for nets of {TARGET_STATES:,} states or more. "
-        "Timings come from a shared machine and vary by some tens of per cent between runs.",
+        "Timings come from a shared machine and vary by some tens of per cent between runs; "
+        f"the load average was {load_before:.1f} when the run began and {os.getloadavg()[0]:.1f} "
+        f"at its end ({os.cpu_count()} cores).",
         "",
         *rows,
         "",

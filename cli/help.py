@@ -52,7 +52,12 @@ EXIT_CODES = {
     "discover": {0: "cycles found (and the mission written)", 1: "no stable cycle found"},
     "certify": {0: "every cycle certified", 1: "a cycle not certified"},
     "campaign": {0: "every run flown (whatever its outcome)",
-                 1: "no route, or a net with defects refused", 4: "some runs raised an error"},
+                 1: "no route, or a net with defects refused",
+                 2: "bad input or usage, or the scheduler lost mid-campaign (the finished "
+                    "rows kept, said partial)",
+                 4: "some runs raised an error",
+                 130: "interrupted by Ctrl-C (the finished rows and summary kept, partial)",
+                 143: "stopped by SIGTERM (likewise)"},
     "identify": {0: "the parameters fitted"},
 }
 
