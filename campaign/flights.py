@@ -34,7 +34,8 @@ import numpy as np
 __all__ = ["CampaignSpec", "FaultRange", "Setup", "parse_range", "parse_fault_range",
            "wilson_interval", "fly", "summarize", "run_campaign", "write_rows", "ROW_FIELDS"]
 
-_FAULT_KINDS = ("echosounder", "compass", "freeze", "clock")
+_FAULT_KINDS = ("echosounder", "compass", "freeze", "clock", "echosounder-bias", "compass-bias")
+_VALUED = ("clock", "echosounder-bias", "compass-bias")  # KIND@T:S, a value after the time
 
 
 def parse_range(text: str, name: str = "value", lo: float = 0.0,
@@ -79,19 +80,25 @@ class FaultRange:
     'echosounder@200+20'
     >>> parse_fault_range("clock@50:60:-5").text(0.0, 0.0)
     'clock@50:-5'
+    >>> parse_fault_range("echosounder-bias@10:20:0.6:1.5").text(0.5, 0.5)
+    'echosounder-bias@15:1.05'
+    >>> str(parse_fault_range("clock@10:20:stop"))
+    'clock@10:20:stop'
     """
 
     kind: str
     t: Tuple[float, float]
     d: Optional[Tuple[float, float]] = None   # duration, for ever when None
-    s: Optional[Tuple[float, float]] = None   # clock jump, s
+    s: Optional[Tuple[float, float]] = None   # clock jump (s) or bias (m, deg); None: stop
 
     def text(self, ut: float, ux: float) -> str:
         """The fault as ``vehicles.faults.parse_fault`` reads it, for the uniform draws
         ``ut`` (time) and ``ux`` (duration or jump) in [0, 1)."""
         t = _between(self.t, ut)
-        if self.kind == "clock":
-            return f"clock@{t:.6g}:{_between(self.s, ux):.6g}"
+        if self.kind in _VALUED:
+            if self.s is None:
+                return f"clock@{t:.6g}:stop"
+            return f"{self.kind}@{t:.6g}:{_between(self.s, ux):.6g}"
         if self.d is None:
             return f"{self.kind}@{t:.6g}"
         return f"{self.kind}@{t:.6g}+{_between(self.d, ux):.6g}"
@@ -99,8 +106,8 @@ class FaultRange:
     def __str__(self) -> str:
         def r(pair):
             return f"{pair[0]:g}" if pair[0] == pair[1] else f"{pair[0]:g}:{pair[1]:g}"
-        if self.kind == "clock":
-            return f"clock@{r(self.t)}:{r(self.s)}"
+        if self.kind in _VALUED:
+            return f"{self.kind}@{r(self.t)}:{'stop' if self.s is None else r(self.s)}"
         return f"{self.kind}@{r(self.t)}" + ("" if self.d is None else f"+{r(self.d)}")
 
 
@@ -110,24 +117,31 @@ def _between(pair, u: float) -> float:
 
 
 def parse_fault_range(text: str) -> FaultRange:
-    """``KIND@T[+D]`` (KIND echosounder, compass or freeze) or ``clock@T:S``, with T, D and
-    S numbers or ranges ``A:B``. Raises ValueError."""
-    m = re.fullmatch(r"\s*([a-z]+)@([^+]+?)(?:\+(.+))?\s*", text)
+    """``KIND@T[+D]`` (KIND echosounder, compass or freeze), ``clock@T:S``,
+    ``clock@T:stop``, ``echosounder-bias@T:B`` or ``compass-bias@T:D``, with T, D, S and B
+    numbers or ranges ``A:B``. Raises ValueError."""
+    m = re.fullmatch(r"\s*([a-z]+(?:-bias)?)@([^+]+?)(?:\+(.+))?\s*", text)
     if not m or m.group(1) not in _FAULT_KINDS:
         raise ValueError(f"--fault {text!r}: expected KIND@T[+D] (KIND one of echosounder, "
-                         f"compass, freeze) or clock@T:S, with ranges A:B")
+                         f"compass, freeze), clock@T:S, clock@T:stop, echosounder-bias@T:B "
+                         f"or compass-bias@T:D, with ranges A:B")
     kind, when, dur = m.groups()
-    if kind == "clock":
+    if kind in _VALUED:
+        form = "clock@T:S" if kind == "clock" else f"{kind}@T:B"
         if dur is not None:
-            raise ValueError(f"--fault {text!r}: a clock jump has no duration (clock@T:S)")
+            raise ValueError(f"--fault {text!r}: {kind} has no duration ({form})")
         parts = when.split(":")
+        if kind == "clock" and len(parts) in (2, 3) and parts[-1] == "stop":
+            tpart = ":".join(parts[:-1])
+            return FaultRange(kind, parse_range(tpart, f"--fault {text} time"), None, None)
         if len(parts) not in (2, 3, 4):
-            raise ValueError(f"--fault {text!r}: expected clock@T:S (T and S numbers, or "
-                             f"clock@A:B:S, clock@A:B:S1:S2)")
+            raise ValueError(f"--fault {text!r}: expected {form} (numbers, or "
+                             f"{kind}@A:B:S, {kind}@A:B:S1:S2)")
         tpart = parts[0] if len(parts) == 2 else ":".join(parts[:2])
         spart = parts[-1] if len(parts) in (2, 3) else ":".join(parts[2:])
         t = parse_range(tpart, f"--fault {text} time")
-        s = parse_range(spart, f"--fault {text} jump", lo=-math.inf)
+        s = parse_range(spart, f"--fault {text} {'jump' if kind == 'clock' else 'bias'}",
+                        lo=-math.inf)
         return FaultRange(kind, t, None, s)
     t = parse_range(when, f"--fault {text} time")
     d = None if dur is None else parse_range(dur, f"--fault {text} duration")

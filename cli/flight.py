@@ -134,7 +134,9 @@ def _sim_options(c) -> None:
                    metavar="KIND@T[+D]",
                    help="inject a fault (repeatable): echosounder@T[+D], compass@T[+D], "
                         "freeze@T[+D] (no readings, or the last one again, from T s for D s "
-                        "or for ever), clock@T:S (the vehicle's clock jumps by S s)")
+                        "or for ever), clock@T:S (the vehicle's clock jumps by S s), "
+                        "clock@T:stop (it stops), echosounder-bias@T:B (readings B m deeper "
+                        "than the truth, negative shallower), compass-bias@T:D (degrees)")
 
 
 def current_vector(args) -> tuple:
@@ -195,9 +197,14 @@ def _simulation(args, out, journal=None, resume=False, pace=None):
 def _print_simulation(out, report, extra=()):
     d = report.to_dict()
     pace = f", {d['speedup']:.0f}x real time" if d["speedup"] else ""
-    out.text(f"{report.status} after {report.sim_time:.1f} s of mission time "
+    ended = report.ended_at if report.ended_at is not None else report.sim_time
+    out.text(f"{report.status} after {ended:.1f} s of mission time "
              f"({report.wall_time:.2f} s wall{pace}), {len(report.fired)} firings"
              + (f"; cause: {report.cause}" if report.cause else ""))
+    if report.rest:
+        r = report.rest
+        out.text(f"at rest at the surface at ({r['east']:.1f}, {r['north']:.1f}) m, "
+                 f"{r['t'] - ended:.1f} s after the stop")
     if report.grounded:
         g = report.grounded
         out.text(f"grounded at ({g['east']:.1f}, {g['north']:.1f}) m, {g['t']:.1f} s into the "
@@ -211,7 +218,8 @@ def _print_simulation(out, report, extra=()):
         spread = " ".join(f"{s:.1f}" for s in report.spread.get(zone, [])) or "-"
         out.text(f"  {zone:<10} {pos}   spread m: {spread}")
     for e in report.events:
-        out.text(f"event at {e['t']:.1f} s: {e['kind']}: {e['message']}")
+        at = "?" if e["t"] is None else f"{e['t']:.1f}"
+        out.text(f"event at {at} s: {e['kind']}: {e['message']}")
     for line in extra:
         out.text(line)
 
@@ -491,7 +499,8 @@ def _report_run(out, args, name, result, sup, first, vehicle_events, resumed_fro
             out.text(f"vehicle at {e['t'] - t0:.1f} s: {e['kind']}: {e['message']}")
         for e in result.events:
             if not e["kind"].startswith(own_events or ("\0",)):
-                out.text(f"event at {e['t'] - t0:.1f} s: {e['kind']}: {e['message']}")
+                at = "?" if e["t"] is None else f"{e['t'] - t0:.1f}"
+                out.text(f"event at {at} s: {e['kind']}: {e['message']}")
         out.text(f"journal: {journal}")
         if mcap:
             out.text(f"mcap: {mcap}")

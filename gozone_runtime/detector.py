@@ -1,5 +1,5 @@
 """Isobath detection on echosounder readings (arming, confirmed crossing, spikes), and the
-watches of the faults: a lost or frozen sensor, water too shallow.
+watches of the faults: a lost sensor, an implausible reading (a spike), water too shallow.
 
 A crossing of the isobath ``depth`` going ``deeper`` is detected like a Schmitt trigger:
 
@@ -23,9 +23,11 @@ the band, while arming) restarts the count, so an isolated spike never fires; a 
 
 from __future__ import annotations
 
+import math
+from collections import deque
 from typing import Optional
 
-__all__ = ["IsobathDetector", "SensorWatch", "ShallowWatch"]
+__all__ = ["IsobathDetector", "SensorWatch", "SpikeFilter", "ShallowWatch"]
 
 
 class IsobathDetector:
@@ -103,38 +105,43 @@ class IsobathDetector:
 class SensorWatch:
     """Time of the last *fresh* reading of one sensor, in mission time.
 
-    A reading is fresh when it is usable (not None) and differs from the one before it: a
-    frozen sensor repeats the very same value, and repeats are not fresh. :meth:`lost` says
-    whether ``timeout`` seconds have passed since the last fresh reading (or since
-    :meth:`grace`, the mission start or a resume).
+    A reading is fresh when it is usable (not None) and is a new sample: a new message of the
+    transport (``stamp`` None), or a sample whose own timestamp or sequence number ``stamp``
+    differs from the one before (a vehicle that hands its latest sample again hands the same
+    stamp). Freshness is never judged by value: a steady compass, or a noise-free sounder over
+    a flat bottom, repeats its value and is healthy. :meth:`lost` says whether ``timeout``
+    seconds have passed since the last fresh reading (or since :meth:`grace`, the mission
+    start, a resume, a spell without a valid clock).
 
     >>> w = SensorWatch(5.0); w.grace(0.0)
-    >>> [w.feed(t, x) for t, x in ((1, 2.0), (2, 2.0), (3, None))]
-    [True, False, False]
-    >>> w.lost(5.9), w.lost(6.0)
+    >>> [w.feed(t, x, s) for t, x, s in ((1, 2.0, 7), (2, 2.0, 8), (3, 2.0, 8), (4, None, 9))]
+    [True, True, False, False]
+    >>> w.lost(6.9), w.lost(7.0)
     (False, True)
     """
 
-    __slots__ = ("timeout", "fresh_at", "value", "repeats")
+    __slots__ = ("timeout", "fresh_at", "value", "stamp", "repeats")
 
     def __init__(self, timeout: float):
         self.timeout = timeout
         self.fresh_at = 0.0
         self.value = None
+        self.stamp = None
         self.repeats = 0
 
     def grace(self, now: float) -> None:
         """Count from ``now``: the sensor has ``timeout`` seconds to show a fresh reading."""
         self.fresh_at = now
 
-    def feed(self, now: float, reading: Optional[float]) -> bool:
-        """Note a reading (None: none); True when it is fresh."""
+    def feed(self, now: float, reading: Optional[float], stamp=None) -> bool:
+        """Note a reading (None: none) and its stamp (None: new by the transport); True when
+        it is fresh."""
         if reading is None:
             return False
-        if reading == self.value:
+        if stamp is not None and stamp == self.stamp:
             self.repeats += 1
             return False
-        self.value, self.fresh_at, self.repeats = reading, now, 0
+        self.value, self.stamp, self.fresh_at, self.repeats = reading, stamp, now, 0
         return True
 
     def lost(self, now: float) -> bool:
@@ -143,11 +150,55 @@ class SensorWatch:
     def why(self) -> str:
         """Why the sensor counts as lost (for the operator)."""
         if self.repeats:
-            return f"frozen: the same reading {self.value} repeated {self.repeats} times"
+            return (f"stale: the same sample (stamp {self.stamp}) handed again {self.repeats} "
+                    "times")
         return "no reading"
 
     def state(self) -> dict:
-        return {"fresh_at": self.fresh_at, "value": self.value, "repeats": self.repeats}
+        return {"fresh_at": self.fresh_at, "value": self.value, "stamp": self.stamp,
+                "repeats": self.repeats}
+
+
+class SpikeFilter:
+    """Plausibility of each fresh echosounder reading: it counts only when at least ``need``
+    of the ``window - 1`` readings before it are within ``base + rate * dt`` metres of it
+    (``dt`` the time between the two, s; ``rate`` the fastest the true depth can change, the
+    bottom's slope bound times the vehicle's speed).
+
+    True readings form a tight band (noise, and the bottom's slope along the track); spikes
+    (fish, bubbles, a second echo) scatter over metres, so a spike seldom finds ``need``
+    others to agree with it, while a true reading finds them among its neighbours. A real
+    step of the bottom (a wall) counts after ``need`` readings on its far side: a delay, never
+    a missed shallow. Every fresh reading enters the window, counted or not; the first ones
+    of a mission need half of those before them (rounded up).
+
+    >>> f = SpikeFilter(base=0.15, rate=0.25, need=3, window=9)
+    >>> [f.feed(0.2 * k, x) for k, x in enumerate((2.0, 2.01, 6.5, 2.0, 2.02, 6.4, 2.03))]
+    [True, True, False, True, True, False, True]
+    """
+
+    __slots__ = ("base", "rate", "need", "_t", "_d")
+
+    def __init__(self, base: float = 0.15, rate: float = 0.25, need: int = 3, window: int = 9):
+        self.base = float(base)
+        self.rate = float(rate)
+        self.need = max(0, int(need))
+        self._t: deque = deque(maxlen=max(1, int(window) - 1))
+        self._d: deque = deque(maxlen=max(1, int(window) - 1))
+
+    def feed(self, now: float, reading: float) -> bool:
+        """Take a fresh reading at mission time ``now``; True when it counts (always, with an
+        infinite ``rate``)."""
+        base, rate, n = self.base, self.rate, 0
+        if rate == math.inf:
+            return True
+        for t, d in zip(self._t, self._d):
+            if abs(reading - d) <= base + rate * (now - t):
+                n += 1
+        ok = n >= min(self.need, (len(self._t) + 1) // 2)
+        self._t.append(now)
+        self._d.append(reading)
+        return ok
 
 
 class ShallowWatch:

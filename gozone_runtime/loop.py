@@ -12,6 +12,12 @@ journal gets a ``grounded`` event saying where and when, the vehicle is told to 
 ``t_max``. Why it ended is :attr:`RunResult.cause`: the supervisor's ``abort_reason`` for an
 abort, ``land`` for a grounding, ``t_max`` when time ran out, None when done.
 
+After an abort, a simulated vehicle flies on (``coast=True``, what :func:`gozone_runtime.simulate.
+simulate` asks): the stop holds (thrust 0), the current still acts, the vehicle ascends, and the
+loop goes on observing until the vehicle is at rest at the surface (its ``at_rest()``), or
+``coast_max`` s have passed. Those observations reach ``on_observation`` and the log like the
+others, and a grounding then ends the run ``grounded``, as before the abort.
+
 Resuming a simulation. A simulated world is deterministic for a given seed, so after a crash
 the loop re-runs it with the commands the journal recorded (they change only at firings, whose
 times the journal holds) up to the last firing, and hands over to the supervisor resumed from
@@ -51,6 +57,7 @@ class RunResult:
     log: list = field(default_factory=list)  # (t, depth, heading command) per observation
     cause: Optional[str] = None  # abort_reason | "land" | "t_max" | None (done)
     grounded: Optional[dict] = None  # t, east, north, depth where a sim vehicle ran aground
+    rest: Optional[dict] = None  # after an abort: t, east, north where it came to rest
 
 
 def _cause(supervisor: Supervisor, status: str) -> Optional[str]:
@@ -63,7 +70,8 @@ def run(supervisor: Supervisor, vehicle, *, period: float, t_max: float,
         advance: Optional[Callable[[float], object]] = None,
         on_observation: Optional[Callable[[Observation, Command], None]] = None,
         keep_log: bool = False, pace: Optional[float] = None,
-        resumed: bool = False, clock: Optional[Callable[[], float]] = None) -> RunResult:
+        resumed: bool = False, clock: Optional[Callable[[], float]] = None,
+        coast: bool = False, coast_max: float = 300.0) -> RunResult:
     """Fly ``vehicle`` with ``supervisor`` until the mission ends or ``t_max``.
 
     Parameters
@@ -90,6 +98,10 @@ def run(supervisor: Supervisor, vehicle, *, period: float, t_max: float,
     clock : callable, optional
         The run's own time, for ``t_max``, ``pace`` and ``sim_time`` (a simulator's true time,
         which a clock fault does not move); default the observations' ``t``.
+    coast : bool
+        After an abort, keep flying a vehicle that has ``at_rest()`` until it is at rest (at
+        most ``coast_max`` s of the run's time), so that the drift after the stop is flown
+        and checked for grounding too.
     """
     wait = advance if advance is not None else vehicle.advance
     log = []
@@ -106,27 +118,42 @@ def run(supervisor: Supervisor, vehicle, *, period: float, t_max: float,
     obs = vehicle.observe()
     now = clock if clock is not None else (lambda: obs.t)
     t0 = now()
-    grounded = None
+    grounded = rest = None
+    coasting = None  # the run's time the coast after an abort began
+    at_rest = getattr(vehicle, "at_rest", None) if coast else None
     while True:
         if getattr(vehicle, "grounded", False):  # a simulated vehicle on land: the run is over
             grounded = dict(vehicle.grounded_at)
             supervisor.report_event(obs.t, "grounded", (
                 f"ran aground at ({grounded['east']:.1f}, {grounded['north']:.1f}) m, "
-                f"{grounded['t']:.1f} s into the run (depth {grounded['depth']:.2f} m: land)"))
+                f"{grounded['t']:.1f} s into the run (depth {grounded['depth']:.2f} m: land)"
+                + (" while coming to rest after the abort" if coasting is not None else "")))
             vehicle.command(_STOP)
             break
         if pace:
             ahead = (now() - t0) / pace - (time.perf_counter() - wall0)
             if ahead > 0:
                 time.sleep(ahead)
-        cmd = step(obs)
-        n += 1
-        vehicle.command(cmd)
+        if coasting is None:
+            cmd = step(obs)
+            n += 1
+            vehicle.command(cmd)
+        # else the stop holds: the vehicle drifts and ascends, nobody commands it
         if keep_log:
             log.append((obs.t, obs.depth, cmd.heading))
         if on_observation is not None:
             on_observation(obs, cmd)
-        if supervisor.finished or now() >= t_max:
+        if coasting is None and supervisor.finished:
+            if at_rest is None or not supervisor.aborted:
+                break
+            coasting = now()
+        if coasting is not None:
+            if at_rest():
+                rest = {"t": now(), "east": obs.east, "north": obs.north}
+                break
+            if now() - coasting >= coast_max:
+                break
+        elif now() >= t_max:
             break
         wait(period)
         obs = vehicle.observe()
@@ -136,7 +163,7 @@ def run(supervisor: Supervisor, vehicle, *, period: float, t_max: float,
         status = "done" if supervisor.done else ("aborted" if supervisor.aborted else "timeout")
     return RunResult(status, now(), time.perf_counter() - wall0, list(supervisor.fired),
                      list(supervisor.events), n, log=log, cause=_cause(supervisor, status),
-                     grounded=grounded)
+                     grounded=grounded, rest=rest)
 
 
 def replay_to_last_firing(journal, vehicle, *, period: float,

@@ -228,7 +228,9 @@ def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
     if held and not exact and count == 0:
         raise _no_readings(bag, topics, held)
     compass = held.get(topics["heading"], (None, 0))[1] > 0
-    sup = Supervisor(net, sensors=("echosounder", "compass") if compass else ("echosounder",))
+    recorded_at = [0.0]  # the recorder's clock is the host's: the vehicle's is held to it
+    sup = Supervisor(net, sensors=("echosounder", "compass") if compass else ("echosounder",),
+                     monotonic=lambda: recorded_at[0])
     if telemetry is not None:
         telemetry.attach(sup)
     heading: Optional[float] = None  # the latest heading not yet handed to the supervisor
@@ -240,6 +242,7 @@ def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
     start = end = None
     last_cmd = None
     for topic, t, msg in _messages(bag, topics):
+        recorded_at[0] = t
         start = t if start is None else start
         end = t
         if topic == topics["heading"]:

@@ -183,7 +183,10 @@ class SimulationReport:
     (the supervisor's abort reason, ``land``, ``t_max``; None when done); ``faults`` the faults
     injected; ``grounded`` where and when the vehicle ran aground (``t`` of true simulated
     time, ``east``, ``north``, ``depth``). Firing and event times are on the vehicle's clock
-    (what the supervisor saw); ``sim_time`` is the true simulated time at the end.
+    (what the supervisor saw); ``sim_time`` is the true simulated time at the end,
+    ``ended_at`` the true time the supervisor reached done or abort (None: it did not). After
+    an abort the vehicle is flown on until at rest at the surface (``rest``: where and when;
+    the trajectory, the log and ``grounded`` include that drift).
     """
 
     status: str
@@ -202,6 +205,8 @@ class SimulationReport:
     faults: list = field(default_factory=list)  # vehicles.faults.Fault
     grounded: Optional[dict] = None
     true_times: list = field(default_factory=list, repr=False)  # true time of each firing
+    ended_at: Optional[float] = None  # true time the supervisor reached done or abort
+    rest: Optional[dict] = None  # after an abort: t (true), east, north where it came to rest
 
     def to_dict(self) -> dict:
         return {"status": self.status, "cause": self.cause, "sim_time": self.sim_time,
@@ -210,7 +215,8 @@ class SimulationReport:
                 "fired": self.fired, "laps": self.laps, "arrivals": self.arrivals,
                 "spread": self.spread, "events": self.events,
                 "observations": self.observations, "resumed_from": self.resumed_from,
-                "faults": [f.to_dict() for f in self.faults], "grounded": self.grounded}
+                "faults": [f.to_dict() for f in self.faults], "grounded": self.grounded,
+                "ended_at": self.ended_at, "rest": self.rest}
 
 
 def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
@@ -281,7 +287,8 @@ def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
         if journal is None:
             raise ValueError("resume needs the journal to resume from")
         _check_same_world(journal, options, bathymetry)
-        sup = Supervisor.resume(journal, expect=net, checkpoint=checkpoint)
+        sup = Supervisor.resume(journal, expect=net, checkpoint=checkpoint,
+                                monotonic=lambda: vehicle.t)
         net = sup.net
 
         def replayed(f, obs):
@@ -289,14 +296,19 @@ def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
             arrived(f, obs)
         resumed_from = replay_to_last_firing(journal, vehicle, period=period, on_firing=replayed)
     else:
+        # The simulator's true time is the host's clock: a clock fault moves only the vehicle's.
         sup = Supervisor(net, journal=journal, sensors=SIM_SENSORS, checkpoint=checkpoint,
-                         meta={"simulation": sim_meta(options, bathymetry)})
+                         meta={"simulation": sim_meta(options, bathymetry)},
+                         monotonic=lambda: vehicle.t)
     seen = [len(sup.fired)]
     if telemetry is not None:
         telemetry.clock = lambda: vehicle.t  # the log's timeline: true simulated time
         telemetry.attach(sup)
+    ended: list = [None]
 
     def watch(obs, cmd):
+        if ended[0] is None and sup.finished:
+            ended[0] = vehicle.t
         if len(sup.fired) != seen[0]:
             for f in sup.fired[seen[0]:]:
                 true_times.append(vehicle.t)
@@ -309,8 +321,10 @@ def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
                          sup.step_number, getattr(vehicle, "thrust", None),
                          getattr(vehicle, "turn_command", None)))
 
+    # After an abort the vehicle flies on (thrust 0, the current, the ascent) until at rest:
+    # that drift is checked for grounding and shown in the log and the plot.
     result = run(sup, vehicle, period=period, t_max=t_max, on_observation=watch, keep_log=True,
-                 pace=pace, resumed=resume, clock=lambda: vehicle.t)
+                 pace=pace, resumed=resume, clock=lambda: vehicle.t, coast=True)
     sup.close()
     if log_path is not None:
         with open(log_path, "w", newline="") as f:
@@ -328,7 +342,8 @@ def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
                             result.events, result.observations, resumed_from,
                             getattr(vehicle, "trajectory", None), result.log,
                             cause=result.cause, faults=list(options.faults),
-                            grounded=result.grounded, true_times=true_times)
+                            grounded=result.grounded, true_times=true_times,
+                            ended_at=ended[0], rest=result.rest)
 
 
 def _laps(net: MissionNet, fired: list) -> dict:

@@ -23,7 +23,8 @@ At each observation the supervisor fires, one after the other, every transition 
 then (the earliest due first; at the same instant arrivals and armings before timeouts, timeouts
 before faults), and returns the command of the last firing. ``done`` and ``abort`` end it; the
 command then stays ``done`` (stop) or ``abort`` (stop, surface) and :attr:`abort_reason` says why
-(``timeout``, ``echosounder_lost``, ``compass_lost``, ``shallow``, ``max_duration``).
+(``timeout``, ``echosounder_lost``, ``compass_lost``, ``shallow``, ``max_duration``,
+``clock_stopped``, ``clock_invalid``): the part that failed.
 
 Clocks. Mission time starts at the first observation and advances by the difference between
 successive observation times ``t``, less the time under manual control
@@ -31,18 +32,30 @@ successive observation times ``t``, less the time under manual control
 
 - a NaN or infinite ``t`` is refused (event ``clock_invalid``): its readings are discarded and
   no arrival or arming fires on it; mission time advances by one observation period, so a
-  broken clock does not stop the timeouts nor the lost-sensor and endurance aborts;
+  broken clock does not stop the timeouts nor the endurance abort;
 - time running backwards (event ``clock_backwards``) or jumping forward by more than
   ``max_gap`` (default ``safety.sensor_timeout``; event ``clock_jump``) advances mission time by
   one observation period (the median of the last sane increments), not by the jump: a clock
-  stepped back or forward never fires nor postpones a step by itself.
+  stepped back or forward never fires nor postpones a step by itself;
+- the vehicle's clock is held against the host's monotonic clock (``monotonic``; a simulation
+  passes its true time): when over the last ``sensor_timeout`` s of host time it advanced by
+  less than ``min_clock_rate`` of it (stopped, crawling, or jumped so far that its increments
+  vanish), the supervisor aborts ``clock_stopped``; no valid ``t`` for ``sensor_timeout`` s is
+  ``clock_invalid``. The readings are lost with the clock, so no sensor is blamed.
+  :meth:`Supervisor.halt` fires the net's way into ``abort`` with that reason (every interval
+  is counted on the clock: the net cannot say when it failed).
 
 Faults. With the echosounder (always) and the compass (when ``"compass"`` is in ``sensors``), no
-fresh reading for ``safety.sensor_timeout`` s of mission time fires the step's lost-sensor fault:
-a missing reading (None, NaN, negative) and a frozen one (the very same value again) are not
-fresh. Only fresh echosounder readings reach the isobath detectors and the shallow-water
-count: the same reading handed twice (a frozen sensor, an adapter polling one sample again)
-confirms nothing. Water shallower than ``safety.min_depth``, confirmed by ``detection.confirm`` readings,
+fresh reading for ``safety.sensor_timeout`` s of mission time fires the step's lost-sensor fault.
+A reading is fresh when it is a new sample: a new message of the transport, or a new stamp
+(``Observation.depth_stamp``/``heading_stamp``: the sample's own time or sequence number);
+never by value, so a steady compass or a noise-free sounder over a flat bottom is healthy. A
+missing reading (None, NaN, negative) and the same sample handed again are not fresh. Only
+fresh echosounder readings that are plausible (:class:`~gozone_runtime.detector.SpikeFilter`:
+corroborated by enough of the recent readings, given how fast the bottom can change under the
+vehicle) reach the isobath detectors and the shallow-water count: a spike confirms nothing. A
+sensor that is stuck or lies is for the bathymetry to catch (capped timeouts, plausibility of
+the position set). Water shallower than ``safety.min_depth``, confirmed by ``detection.confirm`` readings,
 fires the shallow fault; mission time beyond ``safety.max_duration`` the endurance fault. The
 faults are transitions of the net, from every step place.
 
@@ -59,6 +72,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import time as _time
 from collections import deque
 from typing import Callable, Optional
 
@@ -67,7 +81,7 @@ from petri.guards import (FAULTS, AfterElapsed, AfterMeasured, Finish, IsobathCr
 from petri.mission_net import AUX_ROLES, MissionNet
 from vehicles.protocol import Command, Observation, depth_or_none
 
-from .detector import IsobathDetector, SensorWatch, ShallowWatch
+from .detector import IsobathDetector, SensorWatch, ShallowWatch, SpikeFilter
 from .journal import Journal, JournalError, read_journal
 
 __all__ = ["Supervisor", "net_digest", "check_runnable", "UnrunnableNet", "SENSORS"]
@@ -195,6 +209,16 @@ class Supervisor:
     max_gap : float, optional
         A forward step of the clock larger than this is a jump (default: the net's
         ``sensor_timeout``).
+    monotonic : callable, optional
+        The host's monotonic clock, s (default :func:`time.monotonic`); the vehicle's clock is
+        checked against it. A simulation passes its true time, a replay the recorder's.
+    min_clock_rate : float
+        Over the last ``sensor_timeout`` s of host time the vehicle's clock must have advanced
+        by at least this fraction of it (default 0.5), else ``clock_stopped``.
+    depth_rate : float, optional
+        How fast the true water depth can change under the vehicle, m/s (the bottom's slope
+        bound times the speed; default 0.25 m/s per m/s of the net's fastest speed, at least
+        0.25): the plausibility of the echosounder's readings (:class:`SpikeFilter`).
 
     Attributes
     ----------
@@ -221,7 +245,9 @@ class Supervisor:
 
     def __init__(self, net: MissionNet, journal=None, *, sensors=("echosounder",),
                  meta: Optional[dict] = None, checkpoint: Optional[Callable[[], dict]] = None,
-                 max_gap: Optional[float] = None):
+                 max_gap: Optional[float] = None,
+                 monotonic: Optional[Callable[[], float]] = None, min_clock_rate: float = 0.5,
+                 depth_rate: Optional[float] = None):
         sensors = tuple(sensors)
         check_runnable(net, sensors)
         self.net = net
@@ -253,13 +279,26 @@ class Supervisor:
         self.last_t: Optional[float] = None
         self._credited = 0.0  # mission time advanced since the last valid t
         self._increments: deque = deque(maxlen=9)
+        self._monotonic = monotonic if monotonic is not None else _time.monotonic
+        self.min_clock_rate = float(min_clock_rate)
+        self._progress = 0.0  # the vehicle clock's sane advance, pauses included
+        self._host_last: Optional[float] = None
+        self._host_window: deque = deque()  # (host time, progress), sensor_timeout long
+        self._invalid_since: Optional[float] = None  # mission time the clock went invalid
         self._clock_fault: Optional[str] = None
+        self._advance = 0.0  # the vehicle clock's advance at this observation
+        self._halt_message = ""
         self._resumed = False
         self._command = _command_of(net.initial_action)
         self._step_start: dict[int, float] = {}
         self._detectors: dict[int, IsobathDetector] = {}
         self._watch = {s: SensorWatch(self.sensor_timeout) for s in sensors}
         self._shallow = ShallowWatch(self.min_depth, confirm)
+        if depth_rate is None:
+            speeds = [getattr(t.action, "speed", 0.0) or 0.0 for t in self._trs]
+            speeds.append(getattr(net.initial_action, "speed", 0.0) or 0.0)
+            depth_rate = 0.25 * max(1.0, max(speeds))
+        self._spikes = SpikeFilter(base=0.15, rate=float(depth_rate), need=3, window=9)
         self._unset_reported: set[str] = set()
         # An operator's abort (the station's button, a Foxglove service) asked from another
         # thread: a plain assignment, taken by the next step().
@@ -444,6 +483,7 @@ class Supervisor:
             return 0.0, True
         d = t - self.last_t
         self.last_t = t
+        self._advance = d if d > 0.0 else 0.0
         credited, self._credited = self._credited, 0.0
         if self._resumed:  # the world went on while the supervisor was down
             self._resumed = False
@@ -465,6 +505,69 @@ class Supervisor:
             self._increments.append(d)
         return max(0.0, d - credited), True
 
+    def _check_clock(self, valid: bool) -> Optional[str]:
+        """Hold the vehicle's clock against the host's: the failed clock's abort reason, or
+        None.
+
+        ``clock_stopped``: over the last ``sensor_timeout`` s of host time the vehicle clock
+        advanced by less than ``min_clock_rate`` of it (stopped, crawling, jumped so far that
+        its increments vanish in rounding). ``clock_invalid``: no valid time for
+        ``sensor_timeout`` s of mission time. A jump's own advance counts for at most the
+        host's advance plus ``max_gap``."""
+        host = self._monotonic()
+        advance, self._advance = self._advance, 0.0
+        if self._host_last is not None:
+            self._progress += min(advance, max(0.0, host - self._host_last) + self.max_gap)
+        self._host_last = host
+        window, span = self._host_window, self.sensor_timeout
+        window.append((host, self._progress))
+        while len(window) > 1 and window[1][0] <= host - span:
+            window.popleft()
+        h0, p0 = window[0]
+        if h0 <= host - span and self._progress - p0 < self.min_clock_rate * (host - h0):
+            why = "invalid" if not valid else "stopped"
+            self._halt_message = (f"the vehicle clock advanced {self._progress - p0:g} s while "
+                                  f"the host's advanced {host - h0:g} s")
+            return f"clock_{why}"
+        if valid:
+            self._invalid_since = None
+        elif self._invalid_since is None:
+            self._invalid_since = self.time
+        elif self.time - self._invalid_since >= self.sensor_timeout:
+            self._halt_message = (f"no valid observation time for "
+                                  f"{self.time - self._invalid_since:g} s")
+            return "clock_invalid"
+        return None
+
+    def halt(self, reason: str, message: str, obs_t=None) -> None:
+        """Abort now because the part the net's semantics rests on failed (the vehicle's
+        clock, which every interval is counted on), or on a vehicle adapter's own verdict.
+
+        Like an operator's abort, a transition of the net from the marked step into ``abort``
+        fires (the step's timeout when enabled, else a fault exit), with :attr:`abort_reason`
+        ``reason`` (in the journal's firing record, back after a resume) and an event
+        ``reason`` saying ``message``; the command is the safe stop."""
+        if self.finished:
+            return
+        self._event(reason, message)
+        into = [self.net.transitions[tid] for tid in self._enabled
+                if self.net.abort in self.net.transitions[tid].outputs]
+        if into:  # the net's own abort (a fault exit or the timeout), as an operator's abort
+            t = min(into, key=lambda t: (t.role != "timeout", self._order[t.id]))
+            self.abort_reason = reason
+            self._fire(t, obs_t)
+            return
+        for p in self.marking:  # no exit into abort (not a runnable net): go there anyway
+            self.marking[p] = 0
+        self.marking[self.net.abort] = 1
+        self._finished = True
+        self._enabled = {}
+        self._place = self.net.abort
+        self._command = _ABORT
+        self.abort_reason = reason
+        self._log({"kind": "abort", "t": obs_t, "time": self.time, "reason": reason,
+                   "message": message})
+
     # --- running ------------------------------------------------------------------------
     def step(self, obs: Observation) -> Command:
         """Feed one observation; fire what is due; return the command."""
@@ -477,6 +580,11 @@ class Supervisor:
             self.started = True
             for w in self._watch.values():
                 w.grace(self.time)
+        failed = self._check_clock(valid)
+        if failed is not None:
+            self.time += dt
+            self.halt(failed, self._halt_message, obs_t)
+            return self._command
         # An operator's abort ends a manual pause too: the safe action is wanted now.
         if obs.manual and self._abort_request is None:
             if not self.paused:
@@ -495,12 +603,17 @@ class Supervisor:
         self.time += dt
         if self._abort_request is not None and self._operator_abort(obs_t):
             return self._command
+        if not valid:  # the readings are lost with the clock: the clock's fault, not theirs
+            for w in self._watch.values():
+                w.grace(self.time)
         depth = _usable(obs.depth) if valid else None
         heading = _usable_heading(obs.heading) if valid else None
-        if not self._watch["echosounder"].feed(self.time, depth):
-            depth = None  # a repeated reading is no new sample: it neither counts nor resets
+        if not self._watch["echosounder"].feed(self.time, depth, obs.depth_stamp):
+            depth = None  # the same sample again: it neither counts nor resets
+        elif not self._spikes.feed(self.time, depth):
+            depth = None  # implausible (a spike): fresh, but it confirms nothing
         if "compass" in self._watch:
-            self._watch["compass"].feed(self.time, heading)
+            self._watch["compass"].feed(self.time, heading, obs.heading_stamp)
         shallow = self._shallow.feed(depth)
         holds = self._sense(depth, valid)
         self._run(holds, shallow, obs_t, valid)
@@ -621,8 +734,8 @@ class Supervisor:
     # --- resuming -----------------------------------------------------------------------
     @classmethod
     def resume(cls, journal, *, sensors=None, checkpoint: Optional[Callable[[], dict]] = None,
-               expect: Optional[MissionNet] = None, max_gap: Optional[float] = None
-               ) -> "Supervisor":
+               expect: Optional[MissionNet] = None, max_gap: Optional[float] = None,
+               monotonic: Optional[Callable[[], float]] = None) -> "Supervisor":
         """Continue a mission from its journal after a restart.
 
         The marking and every transition's clock (by firing the journal's transitions again at
@@ -649,7 +762,7 @@ class Supervisor:
         sensors = tuple(sensors) if sensors is not None else tuple(start.get("sensors")
                                                                    or ("echosounder",))
         sup = cls(net, None, sensors=sensors, meta=start.get("meta"), checkpoint=checkpoint,
-                  max_gap=max_gap)
+                  max_gap=max_gap, monotonic=monotonic)
         for r in records[1:]:
             kind = r.get("kind")
             if "time" in r and isinstance(r["time"], (int, float)):
@@ -677,6 +790,9 @@ class Supervisor:
                 sup.paused_total = r.get("paused_total", sup.paused_total)
                 sup.vehicle_checkpoint = r.get("vehicle")
                 sup.paused = False
+            elif kind == "abort":
+                sup.halt(str(r.get("reason")), str(r.get("message", "")), r.get("t"))
+                sup.events.pop()  # halt() recorded its event again; the journal holds it
             elif kind == "pause":
                 sup.paused = True
             elif kind == "unpause":

@@ -1,15 +1,23 @@
-"""The fault campaign (issue 8, DESIGN 6-8): every fault kind injected at every step of the
-bundled missions ends in a safe stop, and clock jumps change nothing.
+"""The fault campaign (issues 8 and 15, DESIGN 6-8): every fault kind injected at every step
+of the bundled missions ends in a safe stop, and clock jumps change nothing.
 
-- echosounder loss, compass loss and a frozen echosounder, injected half-way through each step
-  of ty_colo's experiment and of a short bay query, end ``aborted`` for the lost sensor, within
+- echosounder loss and compass loss, injected half-way through each step of ty_colo's
+  experiment and of a short bay query, end ``aborted`` for the lost sensor, within
   ``safety.sensor_timeout`` + 1 s of the fault; never ``grounded``, never ``done`` (the run is
   blind);
+- a vehicle clock that stops at the same instants ends ``aborted`` with ``clock_stopped``, the
+  vehicle told to stop within ``sensor_timeout`` + 1 s of true time;
 - a clock stepped back 30 s or forward 1 h at the same instants neither fires nor postpones a
   step: the run fires the very transitions of the fault-free run at the same true times, and
   the events show the jump;
+- a frozen echosounder still sends samples, so it is no lost sensor (freshness is never judged
+  by value): it fires no arrival on its frozen readings, and the step's timeout (capped by the
+  bathymetry in the world proof) or the on-line plausibility ends the mission;
+- a sounder lying deeper (+0.6 m, +1.5 m) and a compass biased by 3 degrees: the run ends in a
+  stop, never on a lost sensor; on the shoreward legs the true depth stays above
+  ``min_depth`` - 0.1 m, after the abort included, for the compass, and for the lying sounder
+  once the world proof caps the timeouts (checked when the plan says ``capped``);
 - a shoreward leg whose echosounder dies anywhere along it stops before ``safety.min_depth``;
-- a sounder frozen while the detector counts its confirmations fires no arrival on the repeats;
 - the Folaga model passes the same checks at three steps.
 
 The table of outcomes in docs/runtime.md is this campaign's; rerun it with
@@ -48,12 +56,17 @@ KINDS = {
     "echosounder": "echosounder@{T}",
     "compass": "compass@{T}",
     "freeze": "freeze@{T}",
+    "clock stop": "clock@{T}:stop",
     "clock -30 s": "clock@{T}:-30",
     "clock +1 h": "clock@{T}:+3600",
+    "sounder +0.6 m": "echosounder-bias@{T}:0.6",
+    "compass +3 deg": "compass-bias@{T}:3",
 }
-#: The abort reason a sensor fault must end with.
-CAUSE = {"echosounder": "echosounder_lost", "freeze": "echosounder_lost",
-         "compass": "compass_lost"}
+#: The abort reason a fault must end with, within sensor_timeout + 1 s (true time).
+CAUSE = {"echosounder": "echosounder_lost", "compass": "compass_lost",
+         "clock stop": "clock_stopped"}
+#: Faults that lie rather than fall silent: no lost sensor, no arrival on a lie's account.
+LIARS = ("freeze", "sounder +0.6 m", "compass +3 deg")
 SEED = 1
 
 
@@ -135,9 +148,12 @@ def step_windows(net, clean) -> list:
     return out
 
 
-def min_true_depth(bathy, report) -> float:
+def min_true_depth(bathy, report, since: float = 0.0) -> float:
+    """The shallowest true water under the vehicle from true time ``since`` to the end of
+    the run (after the abort included)."""
     traj = report.trajectory.as_arrays()
-    return float(np.nanmin(bathy.depth_many(traj["east"], traj["north"])))
+    keep = traj["t"] >= since - 1e-9
+    return float(np.nanmin(bathy.depth_many(traj["east"][keep], traj["north"][keep])))
 
 
 def run_fault(name: str, kind: str, at: float):
@@ -148,9 +164,11 @@ def run_fault(name: str, kind: str, at: float):
     row = {"mission": name, "kind": kind, "at": at, "status": report.status,
            "cause": report.cause, "delay": None, "shift": None}
     if kind in CAUSE and report.status == "aborted":
-        row["delay"] = report.fired[-1]["time"] - at  # a sensor fault leaves the clock alone
-    if kind.startswith("clock"):
+        row["delay"] = report.ended_at - at  # true time: a stopped clock tells nothing
+    if kind.startswith("clock") and kind not in CAUSE:
         row["shift"] = firing_shift(clean, report)
+    if kind in LIARS:
+        row["shallowest"] = min_true_depth(bathy, report, since=at)
     return report, row
 
 
@@ -192,14 +210,28 @@ def test_every_sensor_fault_at_every_step_aborts_in_time(campaign):
         assert 0.0 <= row["delay"] <= timeout + 1.0, (what, row["delay"])
         assert row["report"].grounded is None
         checked += 1
-    assert checked == 3 * sum(1 for r in campaign if r["kind"] == "echosounder")
+    assert checked == len(CAUSE) * sum(1 for r in campaign if r["kind"] == "echosounder")
     assert checked >= 3 * 20  # both missions, every step
+
+
+def test_lying_sensors_are_no_lost_sensors_and_end_in_a_stop(campaign):
+    checked = 0
+    for row in campaign:
+        if row["kind"] not in LIARS:
+            continue
+        what = (row["mission"], row["step"], row["leg"], row["kind"], row["at"])
+        assert row["status"] in ("done", "aborted"), (what, row["status"], row["cause"])
+        if row["kind"] != "sounder +0.6 m":  # (lying deeper, it may leave the survey: no bottom)
+            assert not (row["cause"] or "").endswith("_lost"), (what, row["cause"])
+        assert row["report"].grounded is None, what
+        checked += 1
+    assert checked >= len(LIARS) * 20
 
 
 def test_clock_jumps_neither_fire_nor_postpone_a_step(campaign):
     checked = 0
     for row in campaign:
-        if not row["kind"].startswith("clock"):
+        if not row["kind"].startswith("clock") or row["kind"] in CAUSE:
             continue
         report = row["report"]
         what = (row["mission"], row["step"], row["kind"], row["at"])
@@ -228,6 +260,47 @@ def test_a_shoreward_leg_with_a_dead_sounder_stops_before_min_depth(name, fracti
         assert report.grounded is None
 
 
+def shoreward_windows(name: str) -> list:
+    mission, plan, net, bathy, start, clean = mission_setup(name)
+    return [w for w, s in zip(step_windows(net, clean), plan.steps)
+            if s.to_dict()["until"].get("going") == "shallower"]
+
+
+def capped(name: str) -> bool:
+    """Whether the world proof capped a step's timeout by the bathymetry (DESIGN 5, 6)."""
+    return any(s.to_dict().get("capped") for s in mission_setup(name)[1].steps)
+
+
+@pytest.mark.parametrize("name", list(MISSIONS))
+@pytest.mark.parametrize("fault", ["compass-bias@{T}:3", "compass-bias@{T}:-3",
+                                   "echosounder-bias@{T}:0.6", "echosounder-bias@{T}:1.5"])
+def test_a_lying_sensor_on_a_shoreward_leg_keeps_the_vehicle_off_the_shallows(name, fault):
+    """From the start of each shoreward leg, a compass biased by 3 degrees or a sounder
+    reading 0.6 m or 1.5 m too deep: the true depth never goes below min_depth - 0.1 m, from
+    the fault to the vehicle at rest after the abort.
+
+    What bounds a lying sounder is the step's timeout capped by the bathymetry (the world
+    proof): without it (no step ``capped``), the run must still end in a stop, never a lost
+    sensor, and the depth bound is an expected failure until the proof caps the timeouts."""
+    # a compass bias must not make the sounder look lost either (it still reads the bottom)
+    mission, plan, net, bathy, start, clean = mission_setup(name)
+    floor = mission.safety.min_depth - 0.1
+    worst = []
+    for step, source, target, t0, t1 in shoreward_windows(name):
+        at = round(t0 + 0.5, 1)
+        report = simulate(net, start, bathy, SimOptions(
+            seed=SEED, faults=(parse_fault(fault.format(T=f"{at:g}")),)))
+        # (a vehicle that runs off the survey finds no bottom: echosounder_lost is honest)
+        assert report.status in ("done", "aborted", "grounded"), report.status
+        worst.append(((source, target), min_true_depth(bathy, report, since=at),
+                      report.status, report.cause))
+    assert worst
+    shallow = [w for w in worst if w[1] < floor]
+    if shallow and fault.startswith("echosounder-bias") and not capped(name):
+        pytest.xfail(f"needs the world proof's capped timeouts: {shallow}")
+    assert not shallow, (floor, shallow)
+
+
 @functools.lru_cache(maxsize=None)
 def folaga_clean():
     _, _, net, bathy, start, _ = mission_setup("ty_colo")
@@ -250,7 +323,11 @@ def test_the_folaga_model_stops_safely_too(kind):
                                                         faults=(fault,)))
         if kind in CAUSE:
             assert report.status == "aborted" and report.cause == CAUSE[kind], (step, report)
-            assert report.fired[-1]["time"] - at <= mission.safety.sensor_timeout + 1.0
+            assert report.ended_at - at <= mission.safety.sensor_timeout + 1.0
+        elif kind in LIARS:
+            assert report.status in ("done", "aborted"), (step, report.status)
+            if kind != "sounder +0.6 m":
+                assert not (report.cause or "").endswith("_lost"), (step, report.cause)
         else:
             assert report.status == "done" and firing_shift(clean, report) <= 0.2 + 1e-6
         assert report.grounded is None
@@ -267,20 +344,34 @@ def crossing_cases():
                     yield name, step, f"{source} -> {target}", round(t1 - before, 1)
 
 
-def stale_arrivals(net, report, step: int, at: float) -> list:
-    """The arrivals of isobath step ``step`` at or after ``at``: fired on frozen readings."""
-    return [f for f in report.fired if f["step"] == step and f["time"] >= at - 1e-9
-            and net.transitions[f["transition"]].role == "arrive"]
+def stale_arrivals(net, report, step: int, at: float, isobath=None) -> list:
+    """The arrivals of isobath step ``step`` at or after ``at``, fired on frozen readings;
+    with ``isobath``, only those the frozen value does not support (it is the sounder's last
+    true reading: if that was beyond the isobath already, the arrival is right)."""
+    out = [f for f in report.fired if f["step"] == step and f["time"] >= at - 1e-9
+           and net.transitions[f["transition"]].role == "arrive"]
+    if isobath is None or not out:
+        return out
+    frozen = [d for t, d, _ in report.depth_log if t < at - 1e-9 and d is not None][-1]
+    z, going = isobath
+    beyond = (frozen > z if going == "deeper" else frozen < z if going == "shallower"
+              else True)  # either way: no side to hold it to
+    return [] if beyond else out
 
 
 def test_a_frozen_sounder_confirms_no_crossing():
-    """The same reading again is not a fresh one: it must not count as a confirmation."""
+    """A sounder frozen while the detector counts its confirmations: its readings are fresh
+    samples (no lost sensor, DESIGN 7), so they count; an arrival may fire on them only when
+    the frozen value, the truth at the freeze, was beyond the isobath already."""
     for name, step, leg, at in crossing_cases():
-        net = mission_setup(name)[2]
+        _, plan, net, bathy, _, _ = mission_setup(name)
+        until = plan.steps[step - 1].to_dict()["until"]
         report, row = run_fault(name, "freeze", at)
         what = (name, step, leg, at)
-        assert stale_arrivals(net, report, step, at) == [], what
-        assert row["status"] == "aborted" and row["cause"] == "echosounder_lost", (what, row)
+        assert stale_arrivals(net, report, step, at,
+                              (until["crosses"], until.get("going"))) == [], what
+        assert row["status"] in ("done", "aborted"), (what, row)
+        assert row["cause"] != "echosounder_lost", (what, row)
 
 
 # --- the table in docs/runtime.md --------------------------------------------------------
@@ -301,6 +392,8 @@ def table(rows) -> str:
                 shown.append("")
             elif r["delay"] is not None:
                 shown.append(f"{r['status']} ({r['cause']}, +{r['delay']:.1f} s)")
+            elif r.get("shallowest") is not None:
+                shown.append(f"{r['status']} ({r['cause']}, {r['shallowest']:.2f} m)")
             elif r["shift"] is not None and r["status"] == "done":
                 shown.append(f"done (firings moved {r['shift']:.1f} s)")
             else:

@@ -22,7 +22,7 @@ QUERY = "loop small_l 2 times then reach b2"
 
 
 def record_simulated_run(path: Path, *, with_state=True, seed=5, tamper=None,
-                         compass_until=None):
+                         compass_until=None, compass_noise=0.5):
     """Fly the mission in the simulator and write what a Folaga would have recorded (no compass
     messages from ``compass_until`` s on, when given)."""
     from rosbags.rosbag1 import Writer
@@ -37,7 +37,7 @@ def record_simulated_run(path: Path, *, with_state=True, seed=5, tamper=None,
     z = mission.zones[plan.start]
     vehicle = make_vehicle((z.east, z.north), plan.steps[0].heading, mission.speed,
                            Bathymetry.load(ROOT / "examples" / "ty_colo_bathy.xyz"),
-                           SimOptions(seed=seed, dropout=0.05))
+                           SimOptions(seed=seed, dropout=0.05, compass_noise=compass_noise))
     sup = Supervisor(net)
     with Writer(path) as w:
         sounder = w.add_connection("/sensor_echosounder", Float64.__msgtype__, typestore=store)
@@ -145,3 +145,16 @@ def test_a_compass_that_falls_silent_in_the_bag_aborts_the_replay(tmp_path):
     report = replay(net, bag)
     assert report.status == "aborted" and report.cause == "compass_lost"
     assert 0 <= report.fired[-1]["time"] - silent_from <= 5.0 + 1.0  # sensor_timeout + 1 s
+
+
+def test_a_steady_compass_in_the_bag_replays_its_firings(tmp_path):
+    """A compass without noise holds one value on each leg: every message is a new reading
+    (freshness by transport, never by value), so nothing is lost and the replay fires as the
+    recording did."""
+    bag = tmp_path / "steady.bag"
+    net, live = record_simulated_run(bag, compass_noise=0.0)
+    report = replay(net, bag)
+    assert live.done and len(live.fired) >= 10
+    assert report.status == "done", (report.cause, report.fired[-2:])
+    assert [f["transition"] for f in report.fired] == [f["transition"] for f in live.fired]
+    assert report.differences == []

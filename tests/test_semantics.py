@@ -79,8 +79,9 @@ def fly(net, durations, confirm) -> Supervisor:
     before its end comes a hair before its due time when the end is later than that, so the
     arrival fires at the end; an isobath step shows its near side at once and its far side so
     that the crossing is confirmed exactly at its end (all but one confirming reading half a
-    period before)."""
-    sup = Supervisor(net)
+    period before). These depths jump from side to side of the isobath at once: the readings'
+    plausibility (the supervisor's spike filter) is not under test, so every reading counts."""
+    sup = Supervisor(net, depth_rate=math.inf)
     gap = net.control_period if net.control_period > 0 else 1.0
     t, k = 0.0, 0
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import math
 import os
 import signal
@@ -304,6 +305,74 @@ def test_the_safety_block_stops_the_vehicle_before_land(tmp_path):
     assert report.to_dict()["faults"][0]["text"] == "echosounder@30"
 
 
+def test_after_an_abort_the_vehicle_flies_on_until_at_rest(tmp_path):
+    """The stop holds (thrust 0), the vehicle ascends and loses its way: the run goes on until
+    it is at rest at the surface, and that drift is in the trajectory and the log."""
+    _, mission, net, bathy = shore(tmp_path)
+    log = tmp_path / "run.csv"
+    report = simulate(net, (0.0, 0.0), bathy, SimOptions(seed=2), log_path=log)
+    assert report.status == "aborted" and report.cause == "shallow"
+    rest, ended = report.rest, report.ended_at
+    assert rest is not None and ended is not None
+    assert rest["t"] >= ended + 10.0 - 1e-9  # the ascent
+    traj = report.trajectory.as_arrays()
+    assert traj["t"][-1] == pytest.approx(rest["t"], abs=0.11)
+    after = traj["t"] > ended
+    coast = traj["east"][after].max() - traj["east"][traj["t"] <= ended][-1]
+    assert 1.0 < coast < 8.0  # it coasts on a few metres (speed 1 m/s, time constant 5 s)
+    assert report.grounded is None and min(true_depths(bathy, report)) > 0.0
+    times = [float(r.split(",")[0]) for r in log.read_text().splitlines()[1:]]
+    assert max(times) >= rest["t"] - 0.2 > ended
+    assert report.to_dict()["rest"] == rest
+
+
+def test_grounding_while_coming_to_rest_is_grounded(tmp_path):
+    _, mission, net, bathy = shore(tmp_path)
+    # a current setting onto the beach: the stop comes in time, the drift after it does not
+    report = simulate(net, (0.0, 0.0), bathy, SimOptions(seed=2, current=(0.6, 0.0)))
+    assert report.status == "grounded" and report.cause == "land"
+    assert report.ended_at is not None and report.grounded["t"] > report.ended_at
+    event = [e for e in report.events if e["kind"] == "grounded"]
+    assert event and "after the abort" in event[0]["message"]
+
+
+FLAT = """\
+gozone: 1
+name: flat
+speed: 1.0
+start: a
+zones:
+  a: [0, 0]
+  b: [40, 0]
+  c: [40, 40]
+cycles:
+  t:
+    - {from: a, to: b, heading: 90, until: {elapsed: 40}}
+    - {from: b, to: c, heading: 0, until: {elapsed: 40}}
+    - {from: c, to: a, heading: 225, until: {elapsed: 56}}
+"""
+
+
+@pytest.mark.parametrize("model", ["kinematic", "folaga"])
+def test_a_noise_free_sounder_over_a_flat_bottom_and_a_steady_compass_finish(tmp_path, model):
+    """Every ping reads 3.000 m and the compass holds its heading exactly: each sample is new
+    by its sequence number, so nothing is lost (freshness is never judged by value)."""
+    bathy = tmp_path / "flat.xyz"
+    bathy.write_text("\n".join(f"{e} {n} 3.0" for e in range(-40, 121, 10)
+                               for n in range(-40, 121, 10)) + "\n")
+    path = tmp_path / "flat.yaml"
+    path.write_text(FLAT + f"bathymetry: {bathy}\n")
+    mission = load_mission(path)
+    with Reasoner(mission) as r:
+        net = build_mission_net(r.query("loop t 2 times"), mission)
+    report = simulate(net, (0.0, 0.0), Bathymetry.load(bathy),
+                      SimOptions(seed=1, noise=0.0, compass_noise=0.0, model=model))
+    assert report.status == "done", (report.cause, report.events[-3:])
+    assert report.laps == {"t": 2}
+    readings = {d for _, d, _ in report.depth_log if d is not None}
+    assert max(readings) - min(readings) < 1e-9  # the same value, all mission long
+
+
 def test_simulate_cli_fault_options(tmp_path):
     base = [sys.executable, "-m", "cli", "simulate", str(TY_COLO), "loop small_l 1 time"]
     p = subprocess.run(base + ["--fault", "compass@20+100", "--fault", "clock@5:-30", "--json"],
@@ -315,7 +384,11 @@ def test_simulate_cli_fault_options(tmp_path):
     assert any(e["kind"].startswith("clock") for e in doc["events"])
     p = subprocess.run(base + ["--fault", "freeze@20"], capture_output=True, text=True,
                        timeout=120)
-    assert p.returncode == 1 and "cause: echosounder_lost" in p.stdout
+    # a frozen sounder still sends samples: no lost sensor (freshness is never judged by
+    # value); its isobath never shows and the step's timeout (capped by the bathymetry, or
+    # plausibility on line) ends the mission
+    assert p.returncode == 1 and "aborted after" in p.stdout, p.stdout
+    assert re.search(r"cause: (timeout|sensor_inconsistent)", p.stdout), p.stdout
     assert "faults injected: freeze@20" in p.stdout
     for bad, fragment in (("sonar@3", "unknown fault 'sonar'"), ("clock@3", "clock@T:S"),
                           ("compass@-2", ">= 0")):

@@ -78,12 +78,12 @@ def test_spikes_dropouts_and_nan_never_fire():
     for i, d in enumerate(readings):
         sup.step(Observation(t=float(i), depth=d))
     assert [f["transition"] for f in sup.fired] == ["arm_1"]
-    sup.step(Observation(t=100.0, depth=2.1))
-    sup.step(Observation(t=101.0, depth=None))  # a dropout inside the confirmation
-    sup.step(Observation(t=102.0, depth=2.12))
-    sup.step(Observation(t=102.5, depth=2.12))  # the same reading again confirms nothing
+    sup.step(Observation(t=100.0, depth=2.1, depth_stamp=1))
+    sup.step(Observation(t=101.0, depth=None, depth_stamp=2))  # a dropout in the confirmation
+    sup.step(Observation(t=102.0, depth=2.12, depth_stamp=3))
+    sup.step(Observation(t=102.5, depth=2.12, depth_stamp=3))  # the same sample confirms nothing
     assert not sup.done
-    sup.step(Observation(t=103.0, depth=2.14))
+    sup.step(Observation(t=103.0, depth=2.12, depth_stamp=4))  # a new one, of the same value
     assert sup.done and sup.fired[-1]["t"] == 103.0
 
 
@@ -106,20 +106,29 @@ def test_missing_isobath_times_out_to_the_safe_command():
     assert sup.fired[-1]["t"] == pytest.approx(30.0)
 
 
-def test_frozen_echosounder_is_a_lost_sensor():
-    # contract change: a frozen sounder (the same value repeated) was an event; it is now a
-    # lost sensor, aborting after safety.sensor_timeout (5 s by default)
+def test_a_repeated_value_is_healthy_the_same_sample_again_is_a_lost_sensor():
+    # contract (DESIGN 7): freshness by stamp, sequence or transport, never by value. A
+    # noise-free sounder over a flat bottom repeats its value: healthy. The same sample handed
+    # again (its stamp unchanged) is no fresh reading: lost after safety.sensor_timeout.
     net = hand_net([{"from": "a", "to": "b", "heading": 0.0, "until": {"elapsed": 30.0}}])
+    for stamps in (lambda k: None, lambda k: k):  # new by the transport, new by sequence
+        sup = Supervisor(net)
+        k = 0
+        while not sup.finished:
+            sup.step(Observation(t=0.5 * k, depth=1.234, depth_stamp=stamps(k)))
+            k += 1
+        assert sup.done and sup.fired[-1]["t"] == pytest.approx(30.0)
     sup = Supervisor(net)
-    t = 0.0
+    k = 0
     while not sup.finished:
-        sup.step(Observation(t=t, depth=1.234 if t >= 10 else 1.0 + t / 100))
-        t += 0.5
+        stamp = min(k, 20)  # from t = 10 s, the vehicle hands its last sample again
+        sup.step(Observation(t=0.5 * k, depth=1.0 + stamp / 100, depth_stamp=stamp))
+        k += 1
     assert sup.aborted and sup.abort_reason == "echosounder_lost"
     assert sup.fired[-1]["t"] == pytest.approx(15.0)
     assert sup.fired[-1]["transition"] == "fault_1_echosounder_lost"
     lost = [e for e in sup.events if e["kind"] == "echosounder_lost"]
-    assert len(lost) == 1 and "frozen" in lost[0]["message"]
+    assert len(lost) == 1 and "same sample" in lost[0]["message"]
 
 
 def test_manual_control_pauses_and_stops_the_clocks():
@@ -263,16 +272,21 @@ def test_a_dead_echosounder_aborts_within_sensor_timeout_from_every_step(fault_a
     assert sup.state()["abort_reason"] == "echosounder_lost"
 
 
-def test_a_frozen_echosounder_and_a_silent_compass_are_lost_sensors():
+def test_a_dead_echosounder_and_a_silent_compass_are_lost_sensors():
     net = fault_net()
     sup = Supervisor(net, sensors=("echosounder", "compass"))
     run_stream(sup, lambda t, k: (t, 2.5 + 0.001 * (k % 3),
                                   None if t >= 20 else 90.0 + 0.1 * (k % 2)))
     assert sup.abort_reason == "compass_lost" and 24.5 <= sup.fired[-1]["time"] <= 26.0
+    # a steady compass is a healthy one
+    sup = Supervisor(net, sensors=("echosounder", "compass"))
+    run_stream(sup, lambda t, k: (t, 2.5 if t < 40 else None, 90.0))
+    assert sup.abort_reason == "echosounder_lost"  # dead from t = 40
+    assert 44.5 <= sup.fired[-1]["time"] <= 46.0
     # without the compass among the sensors, a missing heading is no fault
     sup = Supervisor(net)
-    run_stream(sup, lambda t, k: (t, 2.5 + 0.001 * (k % 3) if t < 40 else 2.5, None))
-    assert sup.abort_reason == "echosounder_lost"  # frozen at 2.5 from t = 40
+    run_stream(sup, lambda t, k: (t, 2.5 if t < 40 else None, None))
+    assert sup.abort_reason == "echosounder_lost"
     assert 44.5 <= sup.fired[-1]["time"] <= 46.0
 
 
@@ -297,7 +311,13 @@ def test_shallow_water_confirmed_aborts_a_spike_does_not():
     sup = Supervisor(net)
     run_stream(sup, lambda t, k: (t, 0.3 + 0.001 * (k % 3) if t >= 20 else 2.5 + 0.001 * (k % 3),
                                   90.0))
-    assert sup.abort_reason == "shallow" and sup.fired[-1]["time"] == pytest.approx(21.0)
+    # a 2.2 m step in 0.5 s is implausible (a spike?) until 3 readings agree with it (at
+    # 21.5 s), then 3 confirm it
+    assert sup.abort_reason == "shallow" and sup.fired[-1]["time"] == pytest.approx(22.5)
+    sup = Supervisor(net)  # a bottom shoaling at a plausible rate: confirmed by 3 readings
+    run_stream(sup, lambda t, k: (t, max(0.3, 2.5 - 0.2 * max(0.0, t - 9.0)), 90.0))
+    # under 0.5 m from 19.5 s: 19.5, 20, 20.5
+    assert sup.abort_reason == "shallow" and sup.fired[-1]["time"] == pytest.approx(20.5)
 
 
 def test_max_duration_aborts_at_the_endurance_budget():
@@ -336,9 +356,9 @@ def test_nan_time_does_not_disable_the_timeouts():
     net = fault_net()
     sup = Supervisor(net)
     run_stream(sup, lambda t, k: (t if t < 10 else math.nan, 2.5 + 0.001 * (k % 3), 90.0))
-    # readings with no valid time are not fresh: the lost echosounder aborts
-    assert sup.aborted and sup.abort_reason == "echosounder_lost"
-    assert 14.5 <= sup.fired[-1]["time"] <= 16.0 and sup.fired[-1]["t"] is None
+    # the readings are lost with the clock: the abort names the clock, on time
+    assert sup.aborted and sup.abort_reason == "clock_invalid" and sup.fired == []
+    assert 14.5 <= sup.time <= 16.0 and sup.command.abort and sup.command.surface
 
 
 def test_meta_sensors_and_abort_reason_come_back_on_resume(tmp_path):
@@ -376,3 +396,69 @@ def test_an_observation_without_a_valid_time_fires_no_arrival():
     assert sup.fired == [] and not sup.finished
     sup.step(Observation(t=100.5, depth=2.502))
     assert [f["transition"] for f in sup.fired] == ["arrive_1"]
+
+
+class HostClock:
+    """The host's monotonic clock, driven by the test."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def fly_clock(vehicle_clock, t_end=300.0, dt=0.5, **kw):
+    """Observations every ``dt`` s of host time, stamped ``vehicle_clock(host)``, from a live
+    sounder and compass; the supervisor and the host time it stopped at."""
+    host = HostClock()
+    sup = Supervisor(fault_net(), sensors=("echosounder", "compass"), monotonic=host, **kw)
+    k = 0
+    while not sup.finished and host.now <= t_end:
+        sup.step(Observation(t=vehicle_clock(host.now), depth=2.5, heading=90.0))
+        host.now += dt
+        k += 1
+    return sup, host.now - dt
+
+
+@pytest.mark.parametrize("name, clock", [
+    ("stops", lambda h: min(h, 40.0)),
+    ("crawls", lambda h: h if h < 40.0 else 40.0 + 0.2 * (h - 40.0)),
+    ("jumps too far to advance", lambda h: h if h < 40.0 else 1e308 + h),
+    ("jumps back and stops", lambda h: h if h < 40.0 else 10.0)])
+def test_a_vehicle_clock_that_stops_or_crawls_is_clock_stopped(name, clock):
+    """Held against the host's monotonic clock: no lost sensor, no step, but clock_stopped,
+    within sensor_timeout (5 s) of host time."""
+    sup, stopped = fly_clock(clock)
+    assert sup.aborted and sup.abort_reason == "clock_stopped", (name, sup.events[-3:])
+    assert 40.0 < stopped <= 40.0 + 5.0 + 0.5, name
+    assert sup.command.abort and sup.command.surface and sup.command.speed == 0.0
+    assert [e["kind"] for e in sup.events][-1] == "clock_stopped"
+    assert not any(e["kind"].endswith("_lost") for e in sup.events)
+
+
+@pytest.mark.parametrize("name, clock", [
+    ("true", lambda h: 1000.0 + h),
+    ("a little slow", lambda h: 0.8 * h),
+    ("fast (a simulated /clock)", lambda h: 20.0 * h),
+    ("stepped back once", lambda h: h if h < 40.0 else h - 30.0),
+    ("stepped forward once", lambda h: h if h < 40.0 else h + 3600.0)])
+def test_a_sane_clock_is_no_fault(name, clock):
+    sup, _ = fly_clock(clock, t_end=1500.0)
+    assert sup.abort_reason != "clock_stopped", (name, sup.events)
+    assert sup.abort_reason == "timeout", name  # the isobath never shows: step 2 times out
+
+
+def test_a_clock_abort_comes_back_on_resume(tmp_path):
+    journal = tmp_path / "run.jsonl"
+    host = HostClock()
+    sup = Supervisor(fault_net(), journal=journal, monotonic=host)
+    while not sup.finished:
+        sup.step(Observation(t=min(host.now, 20.0), depth=2.5))
+        host.now += 0.5
+    sup.close()
+    assert sup.abort_reason == "clock_stopped"
+    back = Supervisor.resume(journal)
+    assert back.aborted and back.abort_reason == "clock_stopped"
+    assert back.command.abort and [e["kind"] for e in back.events] == ["clock_stopped"]
+    assert back.step(Observation(t=30.0, depth=2.5)).abort

@@ -484,6 +484,7 @@ class FolagaSim(SimVehicle):
         self._ctrl_dt = self._every * self._dt
         self._ctrl_count = 0
         self._compass = self._compass_heading()
+        self._compass_seq = 1
         self.ekf.reset()                # the filter starts from this vehicle's first reading
         self.ekf.correct(self._compass)
 
@@ -520,6 +521,9 @@ class FolagaSim(SimVehicle):
     def _heading_reading(self) -> float:
         return self._compass            # the reading the EKF last had, not a fresh draw
 
+    def _heading_stamp(self) -> int:
+        return self._compass_seq        # so that reading, seen again, is no new sample
+
     def _apply(self, heading: Optional[float], speed: float) -> None:
         self._target = heading
         self._u0 = min(1.0, speed / self._vmax)
@@ -535,6 +539,7 @@ class FolagaSim(SimVehicle):
         ekf.predict(self._ctrl_dt)
         if not self.compass_silent():  # a compass fault blinds the on-board EKF as well
             z = self._compass = self._compass_heading()
+            self._compass_seq += 1
             ekf.correct(z)
         target = self._target
         self._u1 = 0.0 if target is None else self.pd(target, ekf.heading, ekf.rate)

@@ -37,6 +37,12 @@ class Observation:
     east, north : float or None
         Position in metres from the mission origin when something knows it (the simulator's
         truth, a GPS fix at the surface); for logs and plots only, never for decisions.
+    depth_stamp, heading_stamp : float or None
+        The reading's own timestamp or sequence number, when the vehicle hands the same sample
+        more than once (the simulator's latest ping): a reading whose stamp is the one before
+        is no new sample. None: the reading is new by the transport (the adapter hands each
+        message once, a ROS message, a MOOS post). Freshness is never judged by value: a
+        steady compass or a sounder over a flat bottom repeats its value and is healthy.
     """
 
     t: float
@@ -45,6 +51,8 @@ class Observation:
     manual: bool = False
     east: Optional[float] = None
     north: Optional[float] = None
+    depth_stamp: Optional[float] = None
+    heading_stamp: Optional[float] = None
 
 
 @dataclass(frozen=True)

@@ -31,13 +31,17 @@ never pings). Off the grid is unknown water, never grounding.
 
 Faults (:mod:`vehicles.faults`, ``faults=`` of :class:`SimVehicle`) are scheduled on the true
 simulated time: ``echosounder`` (pings give None), ``freeze`` (pings repeat the last reading
-before the fault), ``compass`` (``observe().heading`` is None) and ``clock`` (``observe().t``
-jumps by S s and stays jumped; the simulation itself, :attr:`SimVehicle.t`, runs on). A faulted
+before the fault), ``compass`` (``observe().heading`` is None), ``clock`` (``observe().t``
+jumps by S s and stays jumped, or stops; the simulation itself, :attr:`SimVehicle.t`, runs
+on), ``echosounder-bias`` (readings B m deeper than the truth, clamped at 0) and
+``compass-bias`` (the compass reads D degrees more; the vehicle steers on it, so it heads D
+degrees less than commanded). A faulted
 ping still draws its random numbers, so that the run after a fault ends is the fault-free one.
 
 The echosounder (:class:`Echosounder`) pings at ``sounder_rate`` Hz, at ``t = k / rate``
 (quantised to the step grid; at most one ping a step, so the effective rate is
-``min(rate, 1/dt)``). Each ping returns the true depth plus Gaussian noise (``depth_sigma``), or
+``min(rate, 1/dt)``). Each ping has a sequence number, ``Observation.depth_stamp``, so that
+the latest ping seen again is no new sample while a new one is, whatever its value. Each ping returns the true depth plus Gaussian noise (``depth_sigma``), or
 None with probability ``dropout``, or with probability ``spike`` a spike: an offset of random
 sign and magnitude uniform in [``spike_size``/2, ``spike_size``] (clamped at 0 m: a spike
 cannot read above the surface). ``observe()`` always returns the *latest* ping, so between pings
@@ -412,8 +416,13 @@ class SimVehicle:
                                      for f in self.faults if f.kind in ("echosounder", "freeze"))
         self._compass_faults = tuple((f.at - _EPS_T, f.end - _EPS_T)
                                      for f in self.faults if f.kind == "compass")
-        self._clock_jumps = tuple(sorted((f.at - _EPS_T, f.jump)
-                                         for f in self.faults if f.kind == "clock"))
+        self._clock_jumps = tuple(sorted(((f.at - _EPS_T, f.jump)  # jump None: it stops
+                                          for f in self.faults if f.kind == "clock"),
+                                         key=lambda j: j[0]))
+        self._sounder_biases = tuple((f.at - _EPS_T, f.bias) for f in self.faults
+                                     if f.kind == "echosounder-bias")
+        self._compass_biases = tuple((f.at - _EPS_T, f.bias) for f in self.faults
+                                     if f.kind == "compass-bias")
         self._last_reading: Optional[float] = None   # the last true (unfaulted) reading
         self.grounded = False
         self.grounded_at: Optional[dict] = None
@@ -435,6 +444,7 @@ class SimVehicle:
 
         self.manual = False              # set True to play an operator taking control
         self.stopped = False             # the last command was done or abort
+        self.stopped_at: Optional[float] = None  # when it was told to stop
         self.aborted = False
         self.surfaced = False
         self.surfaced_at: Optional[float] = None
@@ -449,6 +459,7 @@ class SimVehicle:
 
         self._depth: Optional[float] = None   # latest echosounder reading
         self.ping_t: Optional[float] = None   # when it was taken
+        self._ping_seq = 0                    # its sequence number (Observation.depth_stamp)
         self._ping_k = 0                      # pings taken; ping k is due at k * period
         self._next_ping = math.inf
         self._mute = self.sounder.rate == 0
@@ -473,7 +484,8 @@ class SimVehicle:
         heading = None if self.compass_silent() else self._heading_reading()
         t = self._t
         return Observation(t=self.clock if self._clock_jumps else t, depth=self._depth,
-                           heading=heading, manual=self.manual, east=self._x, north=self._y)
+                           heading=heading, manual=self.manual, east=self._x, north=self._y,
+                           depth_stamp=self._ping_seq, heading_stamp=self._heading_stamp())
 
     def command(self, command: Command) -> None:
         """Steer for ``command`` until the next one.
@@ -498,6 +510,10 @@ class SimVehicle:
                              and math.isfinite(command.speed) and command.speed >= 0):
             raise ValueError(f"speed must be a finite number >= 0 m/s, not {command.speed!r}")
         self.last_command = command
+        if stop and not self.stopped:
+            self.stopped_at = self._t
+        elif not stop:
+            self.stopped_at = None
         self.stopped = stop
         if command.abort:
             self.aborted = True
@@ -509,6 +525,22 @@ class SimVehicle:
         else:
             self._apply(None if heading is None else float(heading) % 360.0,
                         float(command.speed))
+
+    #: Seconds from the stop to the surface (positive buoyancy, no thrust): neither model has
+    #: a vertical axis, so the ascent is this delay.
+    ascent_time = 10.0
+    #: Speed through the water, m/s, below which a stopped vehicle is at rest (it drifts with
+    #: the current, at the surface, waiting to be picked up).
+    rest_speed = 0.05
+
+    def at_rest(self) -> bool:
+        """Whether a stopped vehicle has surfaced and lost its way (or is aground)."""
+        if self.grounded:
+            return True
+        if not self.stopped or self.stopped_at is None:
+            return False
+        return (self._t - self.stopped_at >= self.ascent_time - _EPS_T
+                and abs(getattr(self, "_v", 0.0)) < self.rest_speed)
 
     # -- time -----------------------------------------------------------------------------
 
@@ -541,7 +573,19 @@ class SimVehicle:
     def clock(self) -> float:
         """The vehicle's clock, s: :attr:`t` plus the clock faults' jumps so far."""
         t = self._t
-        return t + sum(s for at, s in self._clock_jumps if t >= at)
+        offset = 0.0
+        for at, s in self._clock_jumps:
+            if t < at:
+                break
+            if s is None:          # stopped: it reads what it read then, for ever
+                return at + _EPS_T + offset
+            offset += s
+        return t + offset
+
+    def compass_bias(self) -> float:
+        """What a ``compass-bias`` fault adds to the compass now, degrees (0: none)."""
+        t = self._t
+        return sum(b for at, b in self._compass_biases if t >= at)
 
     @property
     def east(self) -> float:
@@ -582,11 +626,18 @@ class SimVehicle:
         """The heading ``observe()`` reports."""
         return self._compass_heading()
 
+    def _heading_stamp(self) -> Optional[int]:
+        """The compass reading's sequence number (None: each ``observe()`` reads anew)."""
+        return None
+
     def _compass_heading(self) -> float:
-        """A compass reading now: the true heading plus noise."""
+        """A compass reading now: the true heading plus noise (plus a ``compass-bias``)."""
+        psi = self._psi
+        if self._compass_biases:
+            psi = (psi + self.compass_bias()) % 360.0
         if self.compass_sigma == 0.0:
-            return self._psi
-        return (self._psi + self.compass_sigma * self._compass_noise.next()) % 360.0
+            return psi
+        return (psi + self.compass_sigma * self._compass_noise.next()) % 360.0
 
     def _ping(self, t: float) -> None:
         if self._mute:  # a sounder that never answers: look for land at every step instead
@@ -599,6 +650,10 @@ class SimVehicle:
         reading = self.sounder.ping(self._x, self._y)
         if self.sounder.seabed_depth <= 0.0:        # land (NaN, off the grid, is not)
             self._ground(t)
+        if self._sounder_biases and reading is not None:
+            bias = sum(b for at, b in self._sounder_biases if t >= at)
+            reading = max(0.0, reading + bias) if bias else reading
+        self._ping_seq += 1
         if self._sounder_faults:
             self._faulty_ping(t, reading)
         else:
@@ -740,7 +795,10 @@ class KinematicSim(SimVehicle):
         dt = self._dt
         psi = self._psi
         if self._steer:
-            err = (self._target - psi + 180.0) % 360.0 - 180.0     # shortest way, [-180, 180)
+            target = self._target
+            if self._compass_biases:  # it steers on its compass: off by the compass's bias
+                target -= self.compass_bias()
+            err = (target - psi + 180.0) % 360.0 - 180.0     # shortest way, [-180, 180)
             lim = self._max_turn
             if err > lim:
                 err = lim
