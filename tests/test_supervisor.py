@@ -357,7 +357,8 @@ def test_nan_time_does_not_disable_the_timeouts():
     sup = Supervisor(net)
     run_stream(sup, lambda t, k: (t if t < 10 else math.nan, 2.5 + 0.001 * (k % 3), 90.0))
     # the readings are lost with the clock: the abort names the clock, on time
-    assert sup.aborted and sup.abort_reason == "clock_invalid" and sup.fired == []
+    assert sup.aborted and sup.abort_reason == "clock_invalid"
+    assert sup.fired[-1]["t"] is None and sup.fired[-1]["to"] == "abort"
     assert 14.5 <= sup.time <= 16.0 and sup.command.abort and sup.command.surface
 
 
@@ -435,6 +436,7 @@ def test_a_vehicle_clock_that_stops_or_crawls_is_clock_stopped(name, clock):
     assert sup.command.abort and sup.command.surface and sup.command.speed == 0.0
     assert [e["kind"] for e in sup.events][-1] == "clock_stopped"
     assert not any(e["kind"].endswith("_lost") for e in sup.events)
+    assert sup.fired[-1]["to"] == "abort"  # the net's own way into abort
 
 
 @pytest.mark.parametrize("name, clock", [
