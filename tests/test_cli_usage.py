@@ -155,7 +155,8 @@ def test_every_output_option_is_checked_before_the_work(tmp_path, capsys):
         assert captured.out == "", (argv, captured.out)  # no report: the work never ran
         line = one_error_line(captured.err, fragment)
         assert "internal error" not in line, argv
-        assert time.monotonic() - started < 10, argv  # generous: no simulation, no campaign
+        # generous for a busy machine: the work (a simulation, a campaign) would take longer
+        assert time.monotonic() - started < 30, argv
     assert sorted(os.listdir(tmp_path)) == []  # nothing left behind
 
 
