@@ -42,8 +42,8 @@ def register(sub) -> None:
     c.add_argument("query", metavar="QUERY")
     c.add_argument("--pnml", metavar="F", help="write standard PNML (P/T net + gozone tool data)")
     c.add_argument("--tina", metavar="F", help="write TINA .net text with intervals")
-    c.add_argument("--dot", metavar="F", help="write Graphviz DOT (F.dot, F.gv), or draw it with Graphviz "
-                        "(F.svg, F.pdf, F.png)")
+    c.add_argument("--dot", metavar="F", help="write Graphviz DOT (F.dot, F.gv), or draw it "
+                   "with Graphviz (F.svg, F.pdf, F.png)")
     c.add_argument("--json", action="store_true", help="print the net JSON")
     max_steps_option(c)
     c.set_defaults(run=cmd_net)
@@ -81,8 +81,8 @@ def cmd_check(args, out) -> int:
     n_legs = sum(len(c.legs) for c in mission.cycles.values())
     failed = bool(warnings and args.strict)  # --strict: a warning is a failure, not an "ok"
     if args.json:
-        out.json({"status": "warnings" if failed else "ok", "mission": mission.name, "zones": len(mission.zones),
-                  "cycles": len(mission.cycles), "legs": n_legs,
+        out.json({"status": "warnings" if failed else "ok", "mission": mission.name,
+                  "zones": len(mission.zones), "cycles": len(mission.cycles), "legs": n_legs,
                   "transitions": len(mission.transitions), "start": mission.start,
                   "start_reachable_again": graph.start_returns,
                   "unreachable_zones": graph.unreachable_zones,
