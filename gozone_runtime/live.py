@@ -2,7 +2,8 @@
 
 :class:`LiveServer` is a :class:`~gozone_runtime.telemetry.Sink` (DESIGN section 12). It serves
 the telemetry channels over the Foxglove WebSocket protocol with ``foxglove-sdk`` on
-``ws://HOST:PORT`` (Foxglove and Lichtblick connect there), and Go-Zone's own ground-station page
+``ws://HOST:PORT`` (Foxglove and Lichtblick connect there, under either name of the protocol,
+``foxglove.sdk.v1`` or ``foxglove.websocket.v1``: :mod:`gozone_runtime.wsbridge`), and Go-Zone's own ground-station page
 over HTTP on PORT+1 (:mod:`gozone_runtime.station`). The host is 127.0.0.1 unless named.
 
 Abort is the only thing a viewer can do, and it needs the session token: the Foxglove service
@@ -64,13 +65,14 @@ class LiveServer:
         self._channels = {}
         try:
             self._start_foxglove()
-        except OSError:
+        except LiveError:
             raise
         except Exception as exc:  # the SDK raises RuntimeError for a port in use
             raise LiveError(f"cannot serve Foxglove on {host}:{port}: {exc}") from None
         try:
             self._http = StationServer(host, self.port + 1, self.station, self)
         except OSError as exc:
+            self._bridge.stop()
             self._ws.stop()
             raise LiveError(f"cannot serve the station on {host}:{self.port + 1}: "
                             f"{exc.strerror or exc}") from None
@@ -111,10 +113,19 @@ class LiveServer:
                                                 {"token": {"type": "string"}}),
             response=schema("gozone.AbortResponse", {"accepted": {"type": "boolean"}})),
             handler=abort)
-        self._ws = foxglove.start_server(name="gozone", host=self.host, port=self.port,
+        # The SDK's server on a loopback port of its own; the public port is the bridge's,
+        # which lets clients in under either name of the protocol (gozone_runtime.wsbridge).
+        self._ws = foxglove.start_server(name="gozone", host="127.0.0.1", port=0,
                                          capabilities=[Capability.Services],
                                          supported_encodings=["json"], services=[service],
                                          context=self._ctx, message_backlog_size=BACKLOG)
+        from .wsbridge import ProtocolBridge
+        try:
+            self._bridge = ProtocolBridge(self.host, self.port, int(self._ws.port))
+        except OSError as exc:
+            self._ws.stop()
+            raise LiveError(f"cannot serve Foxglove on {self.host}:{self.port}: "
+                            f"{exc.strerror or exc}") from None
 
     # --- the sink ---------------------------------------------------------------------
     def publish(self, topic: str, log_time: int, message: dict) -> None:
@@ -137,6 +148,7 @@ class LiveServer:
             return
         self.closed = True
         self._http.stop()
+        self._bridge.stop()
         if self._ws is not None:
             self._ws.stop()
 

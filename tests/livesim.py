@@ -88,12 +88,13 @@ class LiveRun:
 class FoxgloveClient:
     """A Foxglove WebSocket protocol (v1) client on ``websockets``' synchronous API."""
 
-    def __init__(self, url: str, timeout: float = 20.0):
+    def __init__(self, url: str, timeout: float = 20.0, subprotocols=None):
         from websockets.sync.client import connect
+        subprotocols = subprotocols or [SUBPROTOCOL, "foxglove.websocket.v1"]
         end = time.monotonic() + timeout
         while True:
             try:
-                self.ws = connect(url, subprotocols=[SUBPROTOCOL, "foxglove.websocket.v1"],
+                self.ws = connect(url, subprotocols=subprotocols,
                                   open_timeout=5,
                                   max_size=None).__enter__()  # closed by close()
                 break
@@ -185,7 +186,7 @@ class StalledViewer:
         self.sock.sendall((f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
                            f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
                            f"Sec-WebSocket-Version: 13\r\n"
-                           f"Sec-WebSocket-Protocol: {SUBPROTOCOL}\r\n\r\n").encode())
+                           f"Sec-WebSocket-Protocol: foxglove.websocket.v1\r\n\r\n").encode())
         head = b""
         while b"\r\n\r\n" not in head:
             head += self.sock.recv(1)

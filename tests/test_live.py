@@ -82,6 +82,25 @@ def test_foxglove_client_sees_the_run_and_aborts_it_with_the_token():
         run.kill()
 
 
+def test_both_names_of_the_protocol_are_served():
+    """Lichtblick and clients written from the specification ask for foxglove.websocket.v1;
+    the SDK knows foxglove.sdk.v1: either gets the server's advertisement."""
+    run = LiveRun(QUERY, realtime=30)
+    try:
+        for name in ("foxglove.websocket.v1", "foxglove.sdk.v1"):
+            c = FoxgloveClient(run.ws_url, subprotocols=[name])
+            assert c.ws.subprotocol == name
+            c.pump(10, until=lambda: c.server_info is not None and len(c.channels) == 5)
+            assert c.server_info["name"] == "gozone"
+            assert {ch["topic"] for ch in c.channels.values()} == set(CHANNELS)
+            c.subscribe_all()
+            c.pump(10, until=lambda: any(t == "/gozone/state" for t, _, _ in c.messages))
+            assert any(t == "/gozone/state" for t, _, _ in c.messages)
+            c.close()
+    finally:
+        run.kill()
+
+
 def test_a_viewer_that_never_reads_does_not_slow_the_supervisor():
     """Margin: the run may end up to 2 s (of 11 s) late on a busy machine; a blocked
     publisher would hold it for the whole backlog instead (the viewer reads nothing)."""
