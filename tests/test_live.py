@@ -85,7 +85,7 @@ def test_foxglove_client_sees_the_run_and_aborts_it_with_the_token():
 def test_both_names_of_the_protocol_are_served():
     """Lichtblick and clients written from the specification ask for foxglove.websocket.v1;
     the SDK knows foxglove.sdk.v1: either gets the server's advertisement."""
-    run = LiveRun(QUERY, realtime=30)
+    run = LiveRun(QUERY, realtime=5)  # 45 s of flight: time for both clients, even loaded
     try:
         for name in ("foxglove.websocket.v1", "foxglove.sdk.v1"):
             c = FoxgloveClient(run.ws_url, subprotocols=[name])
