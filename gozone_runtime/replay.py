@@ -173,7 +173,8 @@ def replay_mcap(net: MissionNet, path, *, tolerance: float = 1.0,
             break
         t = o.get("t")
         obs = Observation(math.nan if t is None else float(t), o.get("depth"),
-                          o.get("heading"), bool(o.get("manual")))
+                          o.get("heading"), bool(o.get("manual")),
+                          depth_stamp=o.get("depth_stamp"), heading_stamp=o.get("heading_stamp"))
         if o.get("abort_request"):
             sup.request_abort(o["abort_request"], "the operator's abort, as recorded")
         cmd = sup.step(obs)

@@ -24,7 +24,8 @@ then (the earliest due first; at the same instant arrivals and armings before ti
 before faults), and returns the command of the last firing. ``done`` and ``abort`` end it; the
 command then stays ``done`` (stop) or ``abort`` (stop, surface) and :attr:`abort_reason` says why
 (``timeout``, ``echosounder_lost``, ``compass_lost``, ``shallow``, ``max_duration``,
-``clock_stopped``, ``clock_invalid``): the part that failed.
+``clock_stopped``, ``clock_invalid``): the part that failed; ``operator`` when
+:meth:`Supervisor.request_abort` asked for it (the station's Abort button, a Foxglove client).
 
 Clocks. Mission time starts at the first observation and advances by the difference between
 successive observation times ``t``, less the time under manual control

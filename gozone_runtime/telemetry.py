@@ -10,8 +10,10 @@ channel                message
 =====================  ==========================================================================
 /gozone/state          t, time, step, from, to, place, marking, commanded heading and speed,
                        status (running, paused, done, aborted), abort_reason, the step's until
-/gozone/observation    t, depth, heading, manual, which readings were fresh (new, not the very
-                       same value again), abort_request when the operator's abort fired on it
+/gozone/observation    t, depth, heading, manual, the readings' own stamps (the vehicle's sample
+                       numbers, when it has them), which readings were fresh (present, and a
+                       new sample: a new stamp, or new by the transport when there is none),
+                       abort_request when the operator's abort fired on it
 /gozone/where          the possible-positions set of the step: extent [[e0, n0], [e1, n1]],
                        cells, a GeoJSON polygon, and ``source`` saying what computed it
 /gozone/track          the simulator's true position (absent on a vehicle)
@@ -63,6 +65,7 @@ SCHEMAS = {
     "/gozone/observation": _schema("gozone.Observation", {
         "t": _NUM, "depth": _NUM, "heading": _NUM, "manual": _BOOL,
         "fresh": {"type": "object", "properties": {"echosounder": _BOOL, "compass": _BOOL}},
+        "depth_stamp": _NUM, "heading_stamp": _NUM,
         "abort_request": _STR}, ["t", "depth", "heading", "manual", "fresh"]),
     "/gozone/where": _schema("gozone.Where", {
         "t": _NUM, "step": _INT, "source": {"type": "string"}, "proved": _BOOL,
@@ -237,15 +240,20 @@ class Telemetry:
             self._fired += len(new_fired)
             self._events += len(new_events)
             depth, heading = _num(obs.depth), _num(obs.heading)
-            fresh = {"echosounder": depth is not None and depth >= 0
-                     and depth != self._last["echosounder"],
-                     "compass": heading is not None and heading != self._last["compass"]}
-            if fresh["echosounder"]:
-                self._last["echosounder"] = depth
-            if fresh["compass"]:
-                self._last["compass"] = heading
+            stamps = {"echosounder": _num(getattr(obs, "depth_stamp", None)),
+                      "compass": _num(getattr(obs, "heading_stamp", None))}
+            # fresh as the supervisor judges it: a reading, and a new sample by its stamp (by
+            # the transport when it has none), never by its value
+            fresh = {}
+            for sensor, value in (("echosounder", depth), ("compass", heading)):
+                sample = stamps[sensor]
+                fresh[sensor] = (value is not None and (sensor != "echosounder" or value >= 0)
+                                 and (sample is None or sample != self._last[sensor]))
+                if value is not None:
+                    self._last[sensor] = sample
             o = {"t": _num(obs.t), "depth": depth, "heading": heading,
-                 "manual": bool(obs.manual), "fresh": fresh}
+                 "manual": bool(obs.manual), "fresh": fresh,
+                 "depth_stamp": stamps["echosounder"], "heading_stamp": stamps["compass"]}
             if any(e["kind"] == "operator_abort" for e in new_events):
                 o["abort_request"] = supervisor.abort_reason or "operator"
             self._publish("/gozone/observation", stamp, o)

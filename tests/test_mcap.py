@@ -353,3 +353,24 @@ def mission_net_of(query):
     mission = load_mission(TY_COLO)
     with Reasoner(mission) as r:
         return build_mission_net(r.query(query), mission)
+
+
+def test_replay_is_exact_with_dropouts_spikes_and_a_frozen_sounder(mission_net, tmp_path):
+    """Dropouts, spikes, a frozen or a silent sounder: the replay of the log fires as the run
+    did (the log keeps each reading's own stamp, which the supervisor judges freshness by)."""
+    mission, plan, net, bathy = mission_net
+    z = mission.zones[plan.start]
+    for k, faults in enumerate((("freeze@50+8",), ("echosounder@70+3",), ())):
+        log = tmp_path / f"noisy{k}.mcap"
+        tele = open_view(net, plan, mission, mcap_path=log)
+        rep = simulate(net, (z.east, z.north), bathy,
+                       SimOptions(seed=11 + k, dropout=0.2, spikes=0.05, noise=0.05,
+                                  faults=faults), telemetry=tele)
+        tele.end(rep.status, rep.cause)
+        rec = read_log(log)
+        assert any(o["depth_stamp"] is not None for o in rec.topic("/gozone/observation"))
+        r = replay(net, log)
+        assert r.cut is None and r.differences == [], r.differences
+        assert [(f["transition"], f["time"]) for f in r.fired] == \
+            [(f["transition"], f["time"]) for f in rep.fired]
+        assert r.status == rep.status if rep.status in ("done", "aborted") else True
