@@ -82,18 +82,18 @@ def register_discover(sub) -> None:
     c.add_argument("--max-cycles", type=positive_int, default=6, metavar="N",
                    help="cycles in the mission at most (default 6)")
     c.add_argument("--min-side", type=non_negative, default=None, metavar="M",
-                   help="drop cycles with a side shorter than this, metres (default: 2%% of "
-                        "the survey's extent, at least 2 grid cells: 26 m on a 1.3 km lake)")
+                   help="drop cycles with a side shorter than this, metres (default: 1%% of "
+                        "the survey's extent, at least 2 grid cells: 13 m on a 1.3 km lake)")
     c.add_argument("--min-distance", type=non_negative, default=None, metavar="M",
                    help="drop cycles closer than this to a better one (Hausdorff distance "
                         "of the tracks), metres (default: 2%% of the extent, at least 2 "
                         "cells)")
     c.add_argument("--min-capture", type=non_negative, default=None, metavar="M",
                    help="drop cycles whose capture radius is below this, metres (default: "
-                        "1%% of the extent, at least 1 cell)")
-    c.add_argument("--min-angle", type=non_negative, default=20.0, metavar="DEG",
+                        "5%% of the cycle's own shortest side, at least 1 cell)")
+    c.add_argument("--min-angle", type=non_negative, default=10.0, metavar="DEG",
                    help="drop cycles with a leg meeting or leaving the isobath at a smaller "
-                        "angle, degrees (default 20)")
+                        "angle, degrees (default 10; every chosen cycle is flown anyway)")
     c.add_argument("--max-lap-factor", type=positive, default=0.9, metavar="K",
                    help="keep cycles whose lap factor is below this (default 0.9)")
     c.add_argument("--min-depth", type=non_negative, default=None, metavar="M",
@@ -118,7 +118,7 @@ def register_discover(sub) -> None:
 
 def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, swath=None,
              speed=1.0, max_lap=None, max_cycles=6, min_side=None, min_distance=None,
-             max_lap_factor=0.9, min_depth=0.5, min_capture=None, min_angle=20.0, smooth=None,
+             max_lap_factor=0.9, min_depth=0.5, min_capture=None, min_angle=10.0, smooth=None,
              map=map) -> dict:
     """The whole discovery on a loaded bathymetry; returns the pieces the command reports.
 
@@ -460,7 +460,7 @@ def _limits(found, args) -> dict:
             "swath": pick(args.swath, found["swath"]),
             "min_side": pick(args.min_side, scale.min_side),
             "min_distance": pick(args.min_distance, scale.min_distance),
-            "min_capture": pick(args.min_capture, scale.min_capture),
+            "min_capture": None if args.min_capture is None else float(args.min_capture),
             "max_lap": pick(args.max_lap, found["max_lap"]), "speed": args.speed}
 
 
@@ -490,9 +490,11 @@ def _print(out, args, found, isobaths, written) -> None:
     lim = _limits(found, args)
     out.text(f"{args.bathymetry}: isobaths {', '.join(f'{d:g}' for d in isobaths)} m: "
              f"{len(found['candidates'])} stable cycles found, {len(cycles)} chosen")
+    capture = "5% of its shortest side" if lim["min_capture"] is None else \
+        f"{lim['min_capture']:g} m"
     out.text(f"scale: cell {lim['cell']:g} m, extent {lim['extent']:g} m; min side "
              f"{lim['min_side']:g} m, min distance {lim['min_distance']:g} m, min capture "
-             f"{lim['min_capture']:g} m, max lap {lim['max_lap']:g} s at {lim['speed']:g} m/s, "
+             f"{capture}, max lap {lim['max_lap']:g} s at {lim['speed']:g} m/s, "
              f"swath {lim['swath']:g} m")
     rejected = found["rejected"]
     if rejected:

@@ -15,9 +15,9 @@ grid, its points triangulated finer) is filtered alike:
 ===================  ============================================  ==========================
 what                 default                                       bundled lake (2 m, 1.3 km)
 ===================  ============================================  ==========================
-shortest side        ``max(2 cells, 2 % of the extent)``           26 m
+shortest side        ``max(2 cells, 1 % of the extent)``           13 m
 distance of cycles   ``max(2 cells, 2 % of the extent)``           26 m
-capture radius       ``max(1 cell, 1 % of the extent)``            13 m
+capture radius       ``max(1 cell, 5 % of its shortest side)``     per cycle
 capture searched to  ``min(half the shortest side, 20 % extent)``  260 m at most
 sensor swath         ``max(2 cells, extent / 65)``                 20 m
 transition length    the extent                                    1.3 km
@@ -36,7 +36,7 @@ Examples
 --------
 >>> s = SurveyScale(cell=2.0, extent=1300.0, perimeter=4400.0)
 >>> round(s.min_side, 1), round(s.min_distance, 1), round(s.min_capture, 2), round(s.swath, 1)
-(26.0, 26.0, 13.0, 20.0)
+(13.0, 26.0, 13.0, 20.0)
 >>> s10 = SurveyScale(cell=20.0, extent=13000.0, perimeter=44000.0)
 >>> round(s10.min_side / s.min_side, 6), round(s10.max_lap(1.0) / s.max_lap(1.0), 6)
 (10.0, 10.0)
@@ -90,7 +90,7 @@ class SurveyScale:
     @property
     def min_side(self) -> float:
         """Shortest leg a kept cycle may have."""
-        return max(2.0 * self.cell, 0.02 * self.extent)
+        return max(2.0 * self.cell, 0.01 * self.extent)
 
     @property
     def min_distance(self) -> float:
@@ -99,7 +99,8 @@ class SurveyScale:
 
     @property
     def min_capture(self) -> float:
-        """Smallest capture radius of a kept cycle."""
+        """A survey-wide capture radius (reported; the search's default floor is per cycle,
+        :func:`discover.search.capture_floor`)."""
         return max(self.cell, 0.01 * self.extent)
 
     @property

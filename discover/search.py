@@ -52,14 +52,16 @@ from .lapmap import Grid, Isobath
 from .scale import SurveyScale
 
 __all__ = ["SearchOptions", "heading_lists", "why_excluded", "search", "filter_cycles",
-           "default_isobaths", "capture_arcs", "refine_on", "rejection", "REASONS"]
+           "default_isobaths", "capture_arcs", "refine_on", "rejection", "REASONS",
+           "capture_floor"]
 
 # why a stable cycle found was not kept, and the unit of its value and limit
 REASONS = {
     "lap_factor": "its lap factor is not below --max-lap-factor",
     "side": "a side is shorter than --min-side (m)",
     "angle": "a leg grazes the isobath, below --min-angle (deg)",
-    "capture": "its capture radius is below --min-capture (m)",
+    "capture": "its capture radius is below --min-capture (m; by default a cell and 5 % of "
+               "its shortest side)",
     "lap_time": "a lap lasts longer than --max-lap (s)",
     "near_better": "it is within --min-distance of a better cycle (m, Hausdorff)",
     "coverage": "it adds too little of --area (fraction of the area)",
@@ -121,7 +123,7 @@ class SearchOptions:
     min_side: Optional[float] = None
     min_distance: Optional[float] = None
     min_capture: Optional[float] = None
-    min_angle: float = 20.0
+    min_angle: float = 10.0
     max_cycles: Optional[int] = None
     speed: float = 1.0
     max_lap: Optional[float] = None
@@ -136,8 +138,15 @@ class SearchOptions:
             min_side=scale.min_side if self.min_side is None else self.min_side,
             min_distance=scale.min_distance if self.min_distance is None
             else self.min_distance,
-            min_capture=scale.min_capture if self.min_capture is None else self.min_capture,
+            min_capture=self.min_capture,  # None: per cycle, see capture_floor
             max_capture=scale.max_capture if self.max_capture is None else self.max_capture)
+
+
+def capture_floor(cell: float, shortest_side: float) -> float:
+    """The smallest capture radius a cycle may have when none is given: a cell (less is
+    below what the grid tells), and 5 % of its own shortest side (a cycle is judged by its
+    own size, not by the survey's: a small basin's cycle on a wide survey is as good)."""
+    return max(float(cell), 0.05 * float(shortest_side))
 
 
 def why_excluded(headings: Sequence[float]) -> Optional[str]:
@@ -260,11 +269,12 @@ def search_task(grid: Grid, token: str, options: SearchOptions, task) -> tuple:
                 continue
             measure_capture(iso, c, arcs=False, max_radius=min(0.5 * side,
                                                                options.max_capture))
-            if c.capture_radius >= options.min_capture:
+            floor = options.min_capture if options.min_capture is not None else \
+                capture_floor(iso.grid.cell, side)
+            if c.capture_radius >= floor:
                 found.append(c)
             else:
-                rejected.append(rejection(c, "capture", c.capture_radius,
-                                          options.min_capture))
+                rejected.append(rejection(c, "capture", c.capture_radius, floor))
     return found, rejected
 
 

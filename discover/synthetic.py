@@ -21,7 +21,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-__all__ = ["polygon_bottom", "polygon_depths"]
+__all__ = ["polygon_bottom", "polygon_depths", "basins_depths", "multi_basin"]
 
 
 def polygon_depths(east, north, shore: Sequence, *, islands: Sequence = (), slope: float = 0.05,
@@ -72,3 +72,44 @@ def polygon_bottom(shore: Sequence, *, bounds: Sequence[float], resolution: floa
         lambda e, n: polygon_depths(e, n, shore, islands=islands, slope=slope,
                                     max_depth=max_depth, smooth=smooth),
         bounds, resolution, source=source)
+
+
+def basins_depths(east, north, shore: Sequence, basins: Sequence, *, sill: float = 1.2,
+                  slope: float = 0.02, max_depth: float = 8.0) -> np.ndarray:
+    """Depths of a lake ``shore`` whose water is ``sill`` metres deep at most but in its
+    ``basins`` (polygons inside it), which deepen from ``sill`` at their edge by ``slope``
+    metres per metre to ``max_depth``: each isobath deeper than the sill is one closed loop
+    per basin, and the basins are joined by navigable shallows."""
+    lake = polygon_depths(east, north, shore, slope=slope, max_depth=sill)
+    out = lake
+    for b in basins:
+        deep = polygon_depths(east, north, b, slope=slope, max_depth=max_depth - sill)
+        out = np.where(deep > 0, np.maximum(out, sill + deep), out)
+    return out
+
+
+def multi_basin(size: float = 5000.0, resolution: float = 5.0, *, rows: int = 3,
+                cols: int = 4, seed: int = 3):
+    """A square lake ``size`` metres across with ``rows x cols`` irregular basins (hexagons
+    with jittered corners, so that fixed heading lists contract on them), joined by 1.2 m
+    shallows (the benchmark's bottom of many basins). Returns the Bathymetry and the basins'
+    polygons."""
+    from bathymetry import Bathymetry
+
+    rng = np.random.default_rng(seed)
+    margin = 0.04 * size
+    shore = [(0.0, 0.0), (size, 0.0), (size, size), (0.0, size)]
+    cw, ch = (size - 2 * margin) / cols, (size - 2 * margin) / rows
+    basins = []
+    for r in range(rows):
+        for c in range(cols):
+            ce, cn = margin + (c + 0.5) * cw, margin + (r + 0.5) * ch
+            rad = 0.42 * min(cw, ch)
+            angles = np.linspace(0, 2 * np.pi, 6, endpoint=False) + rng.uniform(-0.35, 0.35, 6)
+            radii = rad * rng.uniform(0.7, 1.0, 6)
+            basins.append([(ce + q * np.sin(a), cn + q * np.cos(a))
+                           for a, q in zip(angles, radii)])
+    slope = 4.0 / (0.15 * size)  # 2 m isobath some 150 m inside a 5 km lake's basins
+    return Bathymetry.from_function(
+        lambda e, n: basins_depths(e, n, shore, basins, slope=slope),
+        (-margin, -margin, size + margin, size + margin), resolution), basins
