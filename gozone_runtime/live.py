@@ -3,8 +3,9 @@
 :class:`LiveServer` is a :class:`~gozone_runtime.telemetry.Sink` (DESIGN section 12). It serves
 the telemetry channels over the Foxglove WebSocket protocol with ``foxglove-sdk`` on
 ``ws://HOST:PORT`` (Foxglove and Lichtblick connect there, under either name of the protocol,
-``foxglove.sdk.v1`` or ``foxglove.websocket.v1``: :mod:`gozone_runtime.wsbridge`), and Go-Zone's own ground-station page
-over HTTP on PORT+1 (:mod:`gozone_runtime.station`). The host is 127.0.0.1 unless named.
+``foxglove.sdk.v1`` or ``foxglove.websocket.v1``: :mod:`gozone_runtime.wsbridge`), and
+Go-Zone's own ground-station page over HTTP on PORT+1 (:mod:`gozone_runtime.station`). The
+host is 127.0.0.1 unless named.
 
 Abort is the only thing a viewer can do, and it needs the session token: the Foxglove service
 ``/gozone/abort`` (request ``{"token": T}``) and ``POST /abort`` on the page's server. An abort
@@ -20,7 +21,6 @@ from __future__ import annotations
 
 import json
 import secrets
-import threading
 from typing import Optional
 
 from .telemetry import CHANNELS, SCHEMAS

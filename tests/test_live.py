@@ -5,7 +5,8 @@ station's server refuses a tokenless abort."""
 from __future__ import annotations
 
 import json
-import time
+import subprocess
+import sys
 
 import pytest
 
@@ -116,9 +117,6 @@ def test_a_viewer_that_never_reads_does_not_slow_the_supervisor():
         due = report["sim_time"] / realtime
         assert due - 0.5 <= report["wall_time"] <= due + 2.0, (report["wall_time"], due)
         # the very firings of a run nobody watched (the same seed, the simulator is exact)
-        from livesim import ROOT  # noqa: F401
-        import subprocess
-        import sys
         p = subprocess.run([sys.executable, "-m", "cli", "simulate", str(TY_COLO), QUERY,
                             "--json"], capture_output=True, text=True, timeout=120)
         alone = json.loads(p.stdout)
