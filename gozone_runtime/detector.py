@@ -160,44 +160,55 @@ class SensorWatch:
 
 
 class SpikeFilter:
-    """Plausibility of each fresh echosounder reading: it counts only when at least ``need``
-    of the ``window - 1`` readings before it are within ``base + rate * dt`` metres of it
-    (``dt`` the time between the two, s; ``rate`` the fastest the true depth can change, the
-    bottom's slope bound times the vehicle's speed).
+    """Plausibility of each fresh echosounder reading: does it continue the bottom seen so far?
 
-    True readings form a tight band (noise, and the bottom's slope along the track); spikes
-    (fish, bubbles, a second echo) scatter over metres, so a spike seldom finds ``need``
-    others to agree with it, while a true reading finds them among its neighbours. A real
-    step of the bottom (a wall) counts after ``need`` readings on its far side: a delay, never
-    a missed shallow. Every fresh reading enters the window, counted or not; the first ones
-    of a mission need half of those before them (rounded up).
+    The filter tracks the water depth: a reading counts when it lies within
+    ``base + rate * dt`` metres of the last reading that counted, ``dt`` s before (``rate``
+    is the fastest the true depth can change under the vehicle, the bottom's slope bound times
+    its speed; ``base`` covers the sounder's noise). True readings continue the track; spikes
+    (fish, bubbles, a second echo, a reading clamped at the surface) jump off it by metres
+    and are left out, however many of them there are, as long as some true readings come.
+    With no track yet (the mission's start), or none for ``relock`` s (the track lost: a wall,
+    a long silence), a reading counts when at least ``need`` of the ``window - 1`` readings
+    before it agree with it within the same bound: the track starts again from readings that
+    agree with each other.
 
-    >>> f = SpikeFilter(base=0.15, rate=0.25, need=3, window=9)
-    >>> [f.feed(0.2 * k, x) for k, x in enumerate((2.0, 2.01, 6.5, 2.0, 2.02, 6.4, 2.03))]
-    [True, True, False, True, True, False, True]
+    >>> f = SpikeFilter(base=0.15, rate=0.25, need=2, window=9)
+    >>> [f.feed(0.2 * k, x) for k, x in enumerate((6.5, 2.0, 2.01, 2.02, 6.4, 0.9, 2.03, 4.1))]
+    [False, False, False, True, False, False, True, False]
     """
 
-    __slots__ = ("base", "rate", "need", "_t", "_d")
+    __slots__ = ("base", "rate", "need", "relock", "_window", "_track", "_track_t", "_all")
 
-    def __init__(self, base: float = 0.15, rate: float = 0.25, need: int = 3, window: int = 9):
+    def __init__(self, base: float = 0.15, rate: float = 0.25, need: int = 3, window: int = 9,
+                 relock: float = 2.0):
         self.base = float(base)
         self.rate = float(rate)
         self.need = max(0, int(need))
-        self._t: deque = deque(maxlen=max(1, int(window) - 1))
-        self._d: deque = deque(maxlen=max(1, int(window) - 1))
+        self.relock = float(relock)
+        self._window: deque = deque(maxlen=max(1, int(window) - 1))  # (time, reading)
+        self._track: Optional[float] = None
+        self._track_t = 0.0
+        self._all = self.rate == math.inf
 
     def feed(self, now: float, reading: float) -> bool:
         """Take a fresh reading at mission time ``now``; True when it counts (always, with an
         infinite ``rate``)."""
-        base, rate, n = self.base, self.rate, 0
-        if rate == math.inf:
+        if self._all:
             return True
-        for t, d in zip(self._t, self._d):
-            if abs(reading - d) <= base + rate * (now - t):
-                n += 1
-        ok = n >= min(self.need, (len(self._t) + 1) // 2)
-        self._t.append(now)
-        self._d.append(reading)
+        track, since = self._track, now - self._track_t
+        if track is not None and since <= self.relock:
+            tol = self.base + self.rate * (since if since > 0.0 else 0.0)
+            ok = -tol <= reading - track <= tol
+        else:
+            base, rate, n = self.base, self.rate, 0
+            for t, d in self._window:
+                if abs(reading - d) <= base + rate * (now - t):
+                    n += 1
+            ok = n >= self.need
+        self._window.append((now, reading))
+        if ok:
+            self._track, self._track_t = reading, now
         return ok
 
 

@@ -53,10 +53,10 @@ A reading is fresh when it is a new sample: a new message of the transport, or a
 never by value, so a steady compass or a noise-free sounder over a flat bottom is healthy. A
 missing reading (None, NaN, negative) and the same sample handed again are not fresh. Only
 fresh echosounder readings that are plausible (:class:`~gozone_runtime.detector.SpikeFilter`:
-corroborated by enough of the recent readings, given how fast the bottom can change under the
-vehicle) reach the isobath detectors and the shallow-water count: a spike confirms nothing. A
-sensor that is stuck or lies is for the bathymetry to catch (capped timeouts, plausibility of
-the position set). Water shallower than ``safety.min_depth``, confirmed by ``detection.confirm`` readings,
+on the bottom's track, given how fast the bottom can change under the vehicle; a reading of
+0 m is no measurement) reach the isobath detectors and the shallow-water count: a spike
+confirms nothing. A sensor that is stuck or lies is for the bathymetry to catch (capped
+timeouts, plausibility of the position set). Water shallower than ``safety.min_depth``, confirmed by ``detection.confirm`` readings,
 fires the shallow fault; mission time beyond ``safety.max_duration`` the endurance fault. The
 faults are transitions of the net, from every step place.
 
@@ -517,13 +517,17 @@ class Supervisor:
         host's advance plus ``max_gap``."""
         host = self._monotonic()
         advance, self._advance = self._advance, 0.0
-        if self._host_last is not None:
-            self._progress += min(advance, max(0.0, host - self._host_last) + self.max_gap)
+        last = self._host_last
+        if last is not None:
+            slack = host - last + self.max_gap
+            self._progress += advance if advance < slack else max(0.0, slack)
         self._host_last = host
         window, span = self._host_window, self.sensor_timeout
-        window.append((host, self._progress))
-        while len(window) > 1 and window[1][0] <= host - span:
-            window.popleft()
+        # checkpoints a tenth of the span apart: the check is late by at most that
+        if not window or host - window[-1][0] >= 0.1 * span:
+            window.append((host, self._progress))
+            while len(window) > 1 and window[1][0] <= host - span:
+                window.popleft()
         h0, p0 = window[0]
         if h0 <= host - span and self._progress - p0 < self.min_clock_rate * (host - h0):
             why = "invalid" if not valid else "stopped"
@@ -611,8 +615,10 @@ class Supervisor:
         heading = _usable_heading(obs.heading) if valid else None
         if not self._watch["echosounder"].feed(self.time, depth, obs.depth_stamp):
             depth = None  # the same sample again: it neither counts nor resets
-        elif not self._spikes.feed(self.time, depth):
-            depth = None  # implausible (a spike): fresh, but it confirms nothing
+        elif depth <= 0.0 or not self._spikes.feed(self.time, depth):
+            # no water under the transducer is no measurement (a sounder clamped at the
+            # surface); a reading off the bottom's track is a spike: fresh, confirming nothing
+            depth = None
         if "compass" in self._watch:
             self._watch["compass"].feed(self.time, heading, obs.heading_stamp)
         shallow = self._shallow.feed(depth)

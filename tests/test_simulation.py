@@ -448,3 +448,34 @@ def test_resume_refuses_another_bathymetry(ty_colo, tmp_path):
     deeper = Bathymetry(bathy.x, bathy.y, bathy.depths + 0.1)
     with pytest.raises(JournalError, match="bathymetry"):
         simulate(net, (0.0, 0.0), deeper, SimOptions(), journal=journal, resume=True)
+
+
+@pytest.mark.parametrize("name, query", [
+    ("ty_colo", "loop small_l 2 times then loop big_l 1 time"),
+    ("bay", "loop s 1 time then reach dock")])
+def test_half_the_readings_spikes_fire_no_arrival_off_its_isobath(name, query):
+    """At --spikes 0.5 (half the pings off by 2.5 to 5 m, either way, clamped at the surface)
+    the mission still flies, and every isobath arrival is where the true bottom crosses that
+    isobath: the true depth at the arrival is on the far side, at most 0.25 m beyond."""
+    mission = load_mission(ROOT / "examples" / f"{name}.yaml")
+    with Reasoner(mission) as r:
+        plan = r.query(query)
+    net = build_mission_net(plan, mission)
+    bathy = Bathymetry.load(mission.bathymetry)
+    z = mission.zones[plan.start]
+    steps = {i + 1: s.to_dict()["until"] for i, s in enumerate(plan.steps)}
+    checked = 0
+    for seed in range(4):
+        report = simulate(net, (z.east, z.north), bathy, SimOptions(seed=seed, spikes=0.5))
+        assert report.status == "done", (seed, report.cause, report.fired[-2:])
+        for arrivals in report.arrivals.values():
+            for a in arrivals:
+                until = steps[a["step"]]
+                if "crosses" not in until:
+                    continue
+                truth = float(bathy.depth(a["east"], a["north"]))
+                beyond = (truth - until["crosses"] if until.get("going") == "deeper"
+                          else until["crosses"] - truth)
+                assert -0.05 <= beyond <= 0.25, (seed, a, until, truth)
+                checked += 1
+    assert checked >= 4 * 4

@@ -78,13 +78,14 @@ def test_spikes_dropouts_and_nan_never_fire():
     for i, d in enumerate(readings):
         sup.step(Observation(t=float(i), depth=d))
     assert [f["transition"] for f in sup.fired] == ["arm_1"]
-    sup.step(Observation(t=100.0, depth=2.1, depth_stamp=1))
-    sup.step(Observation(t=101.0, depth=None, depth_stamp=2))  # a dropout in the confirmation
-    sup.step(Observation(t=102.0, depth=2.12, depth_stamp=3))
-    sup.step(Observation(t=102.5, depth=2.12, depth_stamp=3))  # the same sample confirms nothing
+    # 3 s on, 0.6 m deeper: as fast as the bottom may change (0.25 m/s), so it counts
+    sup.step(Observation(t=52.0, depth=2.1, depth_stamp=1))
+    sup.step(Observation(t=53.0, depth=None, depth_stamp=2))  # a dropout in the confirmation
+    sup.step(Observation(t=54.0, depth=2.12, depth_stamp=3))
+    sup.step(Observation(t=54.5, depth=2.12, depth_stamp=3))  # the same sample confirms nothing
     assert not sup.done
-    sup.step(Observation(t=103.0, depth=2.12, depth_stamp=4))  # a new one, of the same value
-    assert sup.done and sup.fired[-1]["t"] == 103.0
+    sup.step(Observation(t=55.0, depth=2.12, depth_stamp=4))  # a new one, of the same value
+    assert sup.done and sup.fired[-1]["t"] == 55.0
 
 
 def test_shallower_and_either_way():
@@ -311,9 +312,10 @@ def test_shallow_water_confirmed_aborts_a_spike_does_not():
     sup = Supervisor(net)
     run_stream(sup, lambda t, k: (t, 0.3 + 0.001 * (k % 3) if t >= 20 else 2.5 + 0.001 * (k % 3),
                                   90.0))
-    # a 2.2 m step in 0.5 s is implausible (a spike?) until 3 readings agree with it (at
-    # 21.5 s), then 3 confirm it
-    assert sup.abort_reason == "shallow" and sup.fired[-1]["time"] == pytest.approx(22.5)
+    # a 2.2 m step in 0.5 s is off the bottom's track (a spike?); after 2 s without a reading
+    # on the track, 3 readings that agree with each other start it again (at 22 s), and 3
+    # confirm the shallows
+    assert sup.abort_reason == "shallow" and sup.fired[-1]["time"] == pytest.approx(23.0)
     sup = Supervisor(net)  # a bottom shoaling at a plausible rate: confirmed by 3 readings
     run_stream(sup, lambda t, k: (t, max(0.3, 2.5 - 0.2 * max(0.0, t - 9.0)), 90.0))
     # under 0.5 m from 19.5 s: 19.5, 20, 20.5
