@@ -423,8 +423,10 @@ def cmd_identify(args, out) -> int:
 
     data = read_log(args.log)
     fit = identify(data)
-    doc = {"status": "ok", "log": args.log, "model": args.model, **fit.to_dict()}
-    if args.output:
+    # an axis whose trials the log holds but that cannot be fitted: a negative answer (exit 1)
+    doc = {"status": "not_identified" if fit.failed else "ok", "log": args.log,
+           "model": args.model, **fit.to_dict()}
+    if args.output and fit.identified:
         try:
             save_params(args.output, fit.params, source=args.log, fit=fit.to_dict())
         except OSError as exc:
@@ -435,6 +437,8 @@ def cmd_identify(args, out) -> int:
     else:
         for line in fit.text():
             out.text(line)
-        if args.output:
+        if args.output and fit.identified:
             out.text(f"parameters: {args.output}")
-    return EXIT_OK
+        elif args.output:
+            out.text(f"no parameter file written ({args.output}): nothing identified")
+    return EXIT_NEGATIVE if fit.failed else EXIT_OK

@@ -220,3 +220,145 @@ def test_parameter_files(tmp_path):
         (tmp_path / name).write_text(text)
         with pytest.raises(ParamsError, match=message.replace("[", r"\[")):
             load_params(tmp_path / name)
+
+
+# --- ordinary logs: bounded stages, one line when a fit cannot be made -----------------------
+def fly_model_trials(seed, gps_every=5.0, gps_sigma=1.5, compass_sigma=1.5, dt=0.1,
+                     straight=40.0, coast=40.0, p=TRUE):
+    """The protocol flown by the project's own model (vehicles.folaga_model.FolagaModel, steps
+    of ``dt``), the GPS subsampled to one fix every ``gps_every`` s with ``gps_sigma`` of
+    noise: rows (t, east, north, heading, u0, u1)."""
+    from vehicles.folaga_model import FolagaModel
+
+    model = FolagaModel(FolagaParams(*p))
+    plan = []
+    for u0 in (0.4, 0.7, 1.0):
+        plan += [(straight, u0, 0.0), (coast, 0.0, 0.0)]
+    for u1 in (0.3, 0.6, 1.0, -0.5, -1.0):
+        plan += [(25.0, 0.0, u1), (25.0, 0.0, 0.0)]
+    rng = np.random.default_rng(seed)
+    state, rows, k = (0.0, 0.0, 30.0, 0.0, 0.0), [], 0
+    every = int(round(gps_every / dt))
+    for duration, u0, u1 in plan:
+        for _ in range(int(round(duration / dt))):
+            fix = k % every == 0
+            rows.append((k * dt, state[0] + rng.normal(0, gps_sigma) if fix else None,
+                         state[1] + rng.normal(0, gps_sigma) if fix else None,
+                         (state[2] + rng.normal(0, compass_sigma)) % 360.0, u0, u1))
+            state = model.step(state, u0, u1, dt)
+            k += 1
+    return rows
+
+
+@pytest.mark.parametrize("straight, coast", [(40.0, 40.0), (20.0, 10.0), (10.0, 5.0)])
+def test_an_ordinary_log_is_identified_or_said_not_to_be_never_an_internal_error(
+        tmp_path, capsys, straight, coast):
+    import warnings
+
+    for seed in range(2):
+        log = write_csv(tmp_path / f"gps02_{seed}.csv",
+                        fly_model_trials(seed, straight=straight, coast=coast))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")          # no stray warning either
+            fit = identify(read_log(log))
+        for axis in (fit.surge, fit.yaw):
+            if axis.values is None:
+                assert axis.reason
+                continue
+            for v, (lo, hi), default in zip(axis.values, axis.intervals,
+                                            {("p1", "p2"): (0.2, 0.2),
+                                             ("p5", "p6"): (0.0609, 2.0)}[axis.names]):
+                # bounded: no 1e92 from a stage that ran off with the noise
+                assert default / 1e3 < v < default * 1e3 and lo <= v <= hi
+                assert hi - lo <= v          # within +/- 50 %, else not identified
+        code = main(["identify", str(log)])
+        captured = capsys.readouterr()
+        assert code in (0, 1) and "internal error" not in captured.err, captured.err
+        assert code == (1 if fit.failed else 0)
+
+
+def test_a_fit_that_cannot_be_made_is_not_identified_with_why(tmp_path, capsys):
+    # the thrust changes but the fixes never move (a vehicle held at a quay): the surge fit
+    # runs p1 to the edge of its search; the turn never changes
+    rng = np.random.default_rng(7)
+    rows = [(0.1 * k, rng.normal(0, 1.5) if k % 50 == 0 else None,
+             rng.normal(0, 1.5) if k % 50 == 0 else None, (30 + rng.normal(0, 1.5)) % 360,
+             (0.0, 0.5, 1.0)[(k // 300) % 3], 0.0) for k in range(2400)]
+    log = write_csv(tmp_path / "held.csv", rows)
+    assert main(["identify", str(log), "--json"]) == 1
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["status"] == "not_identified" and doc["identified"] == []
+    assert doc["surge"]["failed"] is True and doc["yaw"]["failed"] is False
+    assert main(["identify", str(log), "-o", str(tmp_path / "p.yaml")]) == 1
+    captured = capsys.readouterr()
+    lines = captured.out.splitlines()
+    assert lines[0] == (f"{log}: not identified: surge: {doc['surge']['reason']}; yaw: the "
+                        f"turn column never changes: only p_prop/p_frot shows")
+    assert "no parameter file written" in lines[1] and not (tmp_path / "p.yaml").exists()
+    assert captured.err == ""
+
+
+def _bag(path, rows, topics):
+    """A ROS1 bag of ``rows`` (t, east, north, heading, u0, u1) with only ``topics`` of the
+    Folaga's (commands at each change, the compass each row, a fix where there is one)."""
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    F64 = store.types["std_msgs/msg/Float64"]
+    Fix = store.types["sensor_msgs/msg/NavSatFix"]
+    Header = store.types["std_msgs/msg/Header"]
+    Status = store.types["sensor_msgs/msg/NavSatStatus"]
+    Time = store.types["builtin_interfaces/msg/Time"]
+    kinds = {"/aww_forward": F64, "/aww_turn": F64, "/sensor_heading": F64,
+             "/sensor_echosounder": F64, "/sensor_gps": Fix}
+    with Writer(path) as w:
+        c = {t: w.add_connection(t, kinds[t].__msgtype__, typestore=store) for t in topics}
+
+        def put(topic, t, msg):
+            if topic in c:
+                w.write(c[topic], int(round((t + 5000.0) * 1e9)),
+                        store.serialize_ros1(msg, msg.__msgtype__))
+        last = None
+        for t, e, n, h, u0, u1 in rows:
+            if (u0, u1) != last:
+                put("/aww_forward", t, F64(data=u0))
+                put("/aww_turn", t, F64(data=u1))
+                last = (u0, u1)
+            put("/sensor_heading", t + 0.001, F64(data=h))
+            put("/sensor_echosounder", t + 0.002, F64(data=12.0))
+            if e is not None:
+                put("/sensor_gps", t + 0.003, Fix(
+                    header=Header(seq=0, stamp=Time(sec=int(t + 5000), nanosec=0),
+                                  frame_id="gps"),
+                    status=Status(status=0, service=1), latitude=48.2 + n / 111e3,
+                    longitude=-4.4 + e / 74e3, altitude=0.0,
+                    position_covariance=np.zeros(9), position_covariance_type=0))
+    return path
+
+
+def test_a_bag_without_gps_says_what_it_lacks(tmp_path, capsys):
+    import warnings
+
+    rows = fly_trials(seed=2)
+    # a bag recorded under water: no /sensor_gps; the yaw still shows in the turns
+    bag = _bag(tmp_path / "mission.bag", rows, ("/aww_forward", "/aww_turn", "/sensor_heading",
+                                                "/sensor_echosounder"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fit = identify(read_log(bag))
+    assert fit.surge.values is None and not fit.surge.failed
+    assert fit.surge.reason == "no /sensor_gps fixes while commanded"
+    assert fit.params.p5 == pytest.approx(TRUE[2], rel=0.05)
+    assert main(["identify", str(bag)]) == 0
+    captured = capsys.readouterr()
+    assert "surge: not identified (no /sensor_gps fixes while commanded)" in captured.out
+    assert captured.err == ""
+    # no compass either: nothing to identify, one line naming what is missing, exit 2
+    bare = _bag(tmp_path / "bare.bag", rows, ("/aww_forward", "/aww_turn",
+                                              "/sensor_echosounder"))
+    assert main(["identify", str(bare)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err == (
+        f"gozone: error: {bare}: nothing to identify: surge: no /sensor_gps fixes while "
+        f"commanded; yaw: no /sensor_heading readings while commanded\n")

@@ -72,6 +72,9 @@ class Record:
     segments : list of (start, end)
         Spans of usable data (an operator's manual control splits a record).
     source : str
+    names : dict
+        What the log calls each stream (``"position"``, ``"heading"``, ``"thrust"``,
+        ``"turn"``): columns of a CSV log, topics of a bag; for the reasons given.
     """
 
     command_t: np.ndarray
@@ -84,6 +87,7 @@ class Record:
     north: np.ndarray
     segments: List[Tuple[float, float]] = field(default_factory=list)
     source: str = "<log>"
+    names: dict = field(default_factory=lambda: dict(_CSV_NAMES))
 
     def __post_init__(self):
         if not self.segments:
@@ -91,6 +95,10 @@ class Record:
             if ts:
                 self.segments = [(float(min(a[0] for a in ts)), float(max(a[-1] for a in ts)))]
 
+
+#: The streams as a CSV log names them (a bag names its topics, :data:`BAG_TOPICS`).
+_CSV_NAMES = {"position": "east and north columns", "heading": "heading column",
+              "thrust": "thrust column", "turn": "turn column"}
 
 _ALIASES = {"t": ("t", "time"), "thrust": ("thrust", "u0", "aww_forward"),
             "turn": ("turn", "u1", "aww_turn"), "heading": ("heading", "sensor_heading"),
@@ -163,7 +171,7 @@ def read_csv_log(path) -> Record:
     return _record(streams, [], str(path))
 
 
-def _record(streams, manual, source) -> Record:
+def _record(streams, manual, source, names=None) -> Record:
     def arr(rows, k):
         return np.array(rows, dtype=float).reshape(-1, k)
     cmd, hdg, pos = arr(streams["cmd"], 3), arr(streams["hdg"], 2), arr(streams["pos"], 3)
@@ -171,7 +179,8 @@ def _record(streams, manual, source) -> Record:
         raise IdentificationError(f"{source}: no thrust and turn commands in the log (a "
                                   f"kinematic simulation has none: simulate --model folaga)")
     rec = Record(cmd[:, 0], np.clip(cmd[:, 1], 0.0, 1.0), np.clip(cmd[:, 2], -1.0, 1.0),
-                 hdg[:, 0], hdg[:, 1], pos[:, 0], pos[:, 1], pos[:, 2], source=source)
+                 hdg[:, 0], hdg[:, 1], pos[:, 0], pos[:, 1], pos[:, 2], source=source,
+                 names=dict(names or _CSV_NAMES))
     if manual:
         rec.segments = _split(rec.segments[0], manual)
     return rec
@@ -260,7 +269,9 @@ def read_bag_log(path, topics: Optional[dict] = None) -> Record:
     shift = (lambda rows: [(r[0] - t0,) + tuple(r[1:]) for r in rows])
     manual = [(a - t0, b - t0) for a, b in manual]
     return _record({"cmd": shift(cmd), "hdg": shift(hdg), "pos": shift(pos)}, manual,
-                   str(path))
+                   str(path), {"position": f"{names['gps']} fixes",
+                               "heading": f"{names['heading']} readings",
+                               "thrust": names["thrust"], "turn": names["turn"]})
 
 
 def read_log(path) -> Record:
@@ -290,6 +301,10 @@ class AxisFit:
     samples : int
     reason : str
         Why the axis is not identified, if it is not.
+    failed : bool
+        Not identified although the log holds what the axis needs (a fit that cannot be
+        made: the record does not determine the parameters, or does not fit eq. 3.7), as
+        opposed to a log that lacks it (no measurements, a command that never changes).
     """
 
     names: Tuple[str, str]
@@ -300,6 +315,7 @@ class AxisFit:
     samples: int
     unit: str
     reason: str = ""
+    failed: bool = False
 
     def to_dict(self) -> dict:
         d = {"identified": self.values is not None, "samples": self.samples,
@@ -310,6 +326,7 @@ class AxisFit:
                 d[name] = {"value": v, "interval": list(ci), "confidence": 0.95}
         else:
             d["reason"] = self.reason
+            d["failed"] = self.failed
         return d
 
 
@@ -329,27 +346,61 @@ def _phases(t_cmd, u, start, end, tol=1e-6):
     return [p for p in out if p[1] > p[0]]
 
 
-def _coast_fit(t, y, sign):
-    """Stage 1: eq. 3.9 on one coast-down; (p_frot, v_cst) or None."""
+#: How far from the defaults a parameter is searched for (a factor either way): a drag or a
+#: thrust a thousand times the Folaga's is not a fit of this vehicle but of the noise.
+_SEARCH = 1e3
+
+#: The largest relative standard deviation of a stage-1 ``p_frot`` kept as a start.
+_COAST_SD = 0.5
+
+#: The widest 95% half-interval, relative to the value, of a parameter called identified.
+_FIT_SPREAD = 0.5
+
+
+def _coast_fit(t, y, sign, p_frot_default: float = 1.0):
+    """Stage 1: eq. 3.9 on one coast-down; (p_frot, v_cst), or (None, why) when the
+    coast-down does not determine ``p_frot`` (too few samples, a fit at the edge of the
+    search, or one whose standard deviation exceeds half its value)."""
     from scipy.optimize import least_squares
 
     if len(t) < 6:
-        return None
+        return None, "too few samples"
     tau = t - t[0]
     y = sign * (y - y[0])
-    v_guess = max(1e-3, (y[min(3, len(y) - 1)] - y[0]) / max(tau[min(3, len(y) - 1)], 1e-6))
+    k = min(3, len(y) - 1)
+    v_guess = (y[k] - y[0]) / max(tau[k], 1e-6)
+    if not (math.isfinite(v_guess) and v_guess > 1e-3):
+        return None, "no motion at the cut"
+    lp_lo, lp_hi = math.log(p_frot_default / _SEARCH), math.log(p_frot_default * _SEARCH)
+    lv_lo, lv_hi = math.log(1e-4), math.log(1e2)
+    x0 = [0.0, min(max(math.log(v_guess), lv_lo + 1e-3), lv_hi - 1e-3),
+          min(max(math.log(p_frot_default), lp_lo + 1e-3), lp_hi - 1e-3)]
 
     def res(x):
         m0, lv, lp = x
         v, p = math.exp(lv), math.exp(lp)
         return m0 + np.log1p(v * p * tau) / p - y
     try:
-        sol = least_squares(res, [0.0, math.log(v_guess), 0.0], method="lm")
-    except Exception:
-        return None
-    if not sol.success:
-        return None
-    return math.exp(sol.x[2]), math.exp(sol.x[1])
+        sol = least_squares(res, x0, method="trf",
+                            bounds=([-np.inf, lv_lo, lp_lo], [np.inf, lv_hi, lp_hi]))
+    except (ValueError, np.linalg.LinAlgError, FloatingPointError):
+        return None, "the fit failed"
+    if not (sol.success and np.all(np.isfinite(sol.x)) and np.all(np.isfinite(sol.fun))):
+        return None, "the fit did not converge"
+    lp = float(sol.x[2])
+    if min(lp - lp_lo, lp_hi - lp) < 1e-3:
+        return None, "p_frot ran to the edge of the search"
+    dof = len(tau) - 3
+    if dof < 1:
+        return None, "too few samples"
+    try:
+        cov = np.linalg.inv(sol.jac.T @ sol.jac) * float(np.dot(sol.fun, sol.fun)) / dof
+        sd = math.sqrt(float(cov[2, 2]))
+    except (np.linalg.LinAlgError, ValueError):
+        sd = math.inf
+    if not (math.isfinite(sd) and sd <= _COAST_SD):      # sd of log p: relative sd of p
+        return None, "p_frot not determined"
+    return math.exp(lp), math.exp(float(sol.x[1]))
 
 
 def _steady_speed(t, y):
@@ -423,7 +474,8 @@ def _integrate_plane(pp, pf, e0, n0, v0, h, c, dirs, where):
 
 def fit_axis(t_cmd, u, t_meas, y, segments, names, default: Tuple[float, float], *,
              wrap: Optional[float] = None, unit: str = "", h_max: float = 0.1,
-             scale: float = 1.0, window: float = 60.0, track=None) -> AxisFit:
+             scale: float = 1.0, window: float = 60.0, track=None,
+             measured: str = "measurements", command: str = "command") -> AxisFit:
     """Fit ``p_prop, p_frot`` of eq. 3.7 for one axis (see the module notes).
 
     Parameters
@@ -446,6 +498,8 @@ def fit_axis(t_cmd, u, t_meas, y, segments, names, default: Tuple[float, float],
     track : (t_fix, east, north, t_heading, heading_deg), optional
         For the surge: compare the modelled track with the fixes in the plane (``y`` then
         serves stages 1 and 2 only, and ``t_meas`` must be ``t_fix``).
+    measured, command : str
+        What the log calls the measurements and the command, for the reasons given.
     """
     from scipy.optimize import least_squares
     from scipy.stats import t as student
@@ -462,7 +516,7 @@ def fit_axis(t_cmd, u, t_meas, y, segments, names, default: Tuple[float, float],
     protocol: dict = {"coast_downs": [], "steady_states": []}
     if not segs:
         return AxisFit(names, None, None, protocol, None, samples, unit,
-                       "no measurements while commanded")
+                       f"no {measured} while commanded")
     # stages 1 and 2: the protocol's trials
     pfrots, steady = [], []
     for a, b, ts, ys in segs:
@@ -471,11 +525,15 @@ def fit_axis(t_cmd, u, t_meas, y, segments, names, default: Tuple[float, float],
             t0, t1, uu = ph
             sel = (ts >= t0) & (ts <= t1)
             if abs(uu) < 1e-9 and abs(prev[2]) > 1e-9 and sel.sum() >= 6:
-                got = _coast_fit(ts[sel], ys[sel], 1.0 if prev[2] > 0 else -1.0)
-                if got is not None:
-                    pfrots.append(got[0])
-                    protocol["coast_downs"].append({"t": float(t0), "p_frot": got[0],
-                                                    "v_cst": got[1]})
+                pf, v_or_why = _coast_fit(ts[sel], ys[sel], 1.0 if prev[2] > 0 else -1.0,
+                                          default[1])
+                if pf is not None:
+                    pfrots.append(pf)
+                    protocol["coast_downs"].append({"t": float(t0), "p_frot": pf,
+                                                    "v_cst": v_or_why})
+                else:
+                    protocol.setdefault("coast_downs_left_out", []).append(
+                        {"t": float(t0), "why": v_or_why})
         for ph in phases:
             t0, t1, uu = ph
             sel = (ts >= t0) & (ts <= t1)
@@ -494,8 +552,11 @@ def fit_axis(t_cmd, u, t_meas, y, segments, names, default: Tuple[float, float],
         protocol["steady_states"] = [{"u": float(a), "v_cst": float(b)} for a, b in settled]
     else:
         pp0 = default[0] if not pfrots else pf0 * (default[0] / default[1])
-    if not (pp0 > 0):
+    # stage 3 starts inside its search, whatever stages 1 and 2 made of the noise
+    if not (math.isfinite(pp0) and default[0] / _SEARCH < pp0 < default[0] * _SEARCH):
         pp0 = default[0]
+    if not (math.isfinite(pf0) and default[1] / _SEARCH < pf0 < default[1] * _SEARCH):
+        pf0 = default[1]
     protocol["p_frot"] = pf0 if pfrots else None
     protocol["p_prop"] = pp0 if settled else None
     # the commands must change for p_prop and p_frot to be told apart
@@ -506,7 +567,7 @@ def fit_axis(t_cmd, u, t_meas, y, segments, names, default: Tuple[float, float],
             excited = True
     if not excited:
         return AxisFit(names, None, None, protocol, None, samples, unit,
-                       "the command never changes: only p_prop/p_frot shows")
+                       f"the {command} never changes: only p_prop/p_frot shows")
     # stage 3: eq. 3.10 integrated over the record, in windows of at most ``window`` seconds
     # each from its own initial state (multiple shooting: a small error of the logged
     # commands, e.g. a command that changed between two rows, cannot drift the whole record)
@@ -544,6 +605,10 @@ def fit_axis(t_cmd, u, t_meas, y, segments, names, default: Tuple[float, float],
             n = len(ts)
             x0 += [fixes[j][0], fixes[j][n], max(0.0, v0)]
 
+    #: a residual standing for a model that cannot be integrated there (it diverged): large,
+    #: finite, so that the search backs away instead of stopping
+    blown = 1e6
+
     def residuals(x):
         pp, pf = math.exp(x[0]), math.exp(x[1])
         out = []
@@ -557,7 +622,11 @@ def fit_axis(t_cmd, u, t_meas, y, segments, names, default: Tuple[float, float],
             if wrap:
                 r = (r + 0.5 * wrap) % wrap - 0.5 * wrap
             out.append(r)
-        return np.concatenate(out)
+        r = np.concatenate(out)
+        return np.where(np.isfinite(r), r, blown)
+
+    def failed(why: str, rms=None) -> AxisFit:
+        return AxisFit(names, None, None, protocol, rms, samples, unit, why, failed=True)
 
     from scipy.sparse import lil_matrix
     sizes = [len(ts) * (1 if track is None else 2) for _, _, ts, _ in segs]
@@ -567,8 +636,33 @@ def fit_axis(t_cmd, u, t_meas, y, segments, names, default: Tuple[float, float],
     for j, k in enumerate(sizes):
         sparsity[row:row + k, 2 + per * j:2 + per * (j + 1)] = 1
         row += k
-    sol = least_squares(residuals, x0, method="trf", x_scale="jac", jac_sparsity=sparsity)
+    # p_prop and p_frot searched within a factor _SEARCH of the defaults, the window states free
+    lo = np.full(len(x0), -np.inf)
+    hi = np.full(len(x0), np.inf)
+    for k in range(2):
+        lo[k], hi[k] = math.log(default[k] / _SEARCH), math.log(default[k] * _SEARCH)
+    x0 = np.asarray(x0, dtype=float)
+    if not np.all(np.isfinite(x0)):
+        return failed("the protocol's estimates are not finite numbers")
+    if np.any(residuals(x0) == blown):       # the start diverges: start from the defaults
+        x0[0], x0[1] = math.log(default[0]), math.log(default[1])
+        if np.any(residuals(x0) == blown):
+            return failed("eq. 3.7 diverges under the logged commands from the defaults")
+    try:
+        sol = least_squares(residuals, x0, method="trf", x_scale="jac", jac_sparsity=sparsity,
+                            bounds=(lo, hi))
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        return failed(f"the least-squares fit failed ({exc})")
     r = sol.fun
+    if not (np.all(np.isfinite(sol.x)) and np.all(np.isfinite(r))) or np.any(r == blown):
+        return failed("the fit ended where eq. 3.7 diverges")
+    rms = math.sqrt(float(np.mean(r * r))) * scale
+    for k in range(2):
+        if min(sol.x[k] - lo[k], hi[k] - sol.x[k]) < 1e-3:
+            edge = math.exp(sol.x[k])
+            return failed(f"{names[k]} ran to the edge of the search ({edge:.3g}, {_SEARCH:g} "
+                          f"times its default either way): the record does not fit eq. 3.7",
+                          rms)
     dof = max(1, len(r) - len(sol.x))
     s2 = float(np.dot(r, r)) / dof
     # covariance of (p_prop, p_frot): the Jacobian in log parameters, back by the chain rule
@@ -579,14 +673,18 @@ def fit_axis(t_cmd, u, t_meas, y, segments, names, default: Tuple[float, float],
         cov = np.full((len(sol.x), len(sol.x)), np.inf)
     pp, pf = math.exp(sol.x[0]), math.exp(sol.x[1])
     q = float(student.ppf(0.975, dof))
-    intervals = []
+    intervals, spread = [], []
     for k, p in enumerate((pp, pf)):
         sd = p * math.sqrt(max(0.0, float(cov[k, k]))) if np.isfinite(cov[k, k]) else math.inf
         intervals.append((max(0.0, p - q * sd), p + q * sd))
-    rms = math.sqrt(float(np.mean(r * r))) * scale
-    if not (math.isfinite(intervals[0][1]) and math.isfinite(intervals[1][1])):
-        return AxisFit(names, None, None, protocol, rms, samples, unit,
-                       "the record does not determine the parameters (singular fit)")
+        spread.append(q * sd / p)
+    if not all(math.isfinite(h) for h in spread):
+        return failed("the record does not determine the parameters (singular fit)", rms)
+    worst = max(range(2), key=lambda k: spread[k])
+    if spread[worst] > _FIT_SPREAD:
+        p = (pp, pf)[worst]
+        return failed(f"the record does not determine {names[worst]}: {p:.3g} "
+                      f"+/- {100 * spread[worst]:.0f} % (95%)", rms)
     return AxisFit(names, (pp, pf), tuple(intervals), protocol, rms, samples, unit)
 
 
@@ -600,14 +698,26 @@ class Identification:
     params: FolagaParams
     source: str
 
+    @property
+    def failed(self) -> bool:
+        """Whether an axis whose data the log holds could not be identified."""
+        return self.surge.failed or self.yaw.failed
+
+    @property
+    def identified(self) -> list:
+        """The names of the parameters identified."""
+        return [n for a in (self.surge, self.yaw) if a.values is not None for n in a.names]
+
     def to_dict(self) -> dict:
         return {"params": {"p1": self.params.p1, "p2": self.params.p2, "p5": self.params.p5,
                            "p6": self.params.p6},
-                "identified": [n for a in (self.surge, self.yaw) if a.values is not None
-                               for n in a.names],
+                "identified": self.identified,
                 "surge": self.surge.to_dict(), "yaw": self.yaw.to_dict()}
 
     def text(self) -> list:
+        if not self.identified:      # one line: why neither axis is
+            return [f"{self.source}: not identified: surge: {self.surge.reason}; yaw: "
+                    f"{self.yaw.reason}"]
         lines = [f"{self.source}: Folaga model (eq. 3.6) identified by least squares "
                  f"(95% intervals)"]
         for axis, label in ((self.surge, "surge"), (self.yaw, "yaw")):
@@ -637,12 +747,24 @@ def _circular_interp(t, t_h, h_deg):
 def identify(record: Record, default: FolagaParams = FOLAGA_PARAMS) -> Identification:
     """Fit p1, p2 (surge) and p5, p6 (yaw) of eq. 3.6 to ``record``.
 
+    An axis the fit cannot be made for is returned not identified, with why
+    (:attr:`AxisFit.failed`); numpy and scipy stay silent (no warning reaches the user: the
+    checks above say what went wrong).
+
     Raises
     ------
     IdentificationError
-        Neither axis could be identified.
+        The log lacks what both axes need (what it lacks is said).
     """
-    rec = record
+    import warnings
+
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return _identify(record, default)
+
+
+def _identify(rec: Record, default: FolagaParams) -> Identification:
+    names = rec.names
     # yaw: the heading, unwrapped within each segment
     if len(rec.heading_t) >= 5:
         yaw_y = np.unwrap(rec.heading * _RAD)
@@ -650,7 +772,8 @@ def identify(record: Record, default: FolagaParams = FOLAGA_PARAMS) -> Identific
         yaw_y = np.zeros(0)
     yaw = fit_axis(rec.command_t, rec.turn, rec.heading_t, yaw_y, rec.segments,
                    ("p5", "p6"), (default.p5, default.p6), wrap=2 * math.pi,
-                   unit="deg", scale=1.0 / _RAD)
+                   unit="deg", scale=1.0 / _RAD, measured=names["heading"],
+                   command=names["turn"])
     # surge: the displacement projected on the heading, run by run of fixes
     if len(rec.position_t) >= 5 and len(rec.heading_t) >= 2:
         tp = rec.position_t
@@ -658,13 +781,17 @@ def identify(record: Record, default: FolagaParams = FOLAGA_PARAMS) -> Identific
         psi = _circular_interp(mid, rec.heading_t, rec.heading)
         step = np.diff(rec.east) * np.sin(psi) + np.diff(rec.north) * np.cos(psi)
         surge_y = np.concatenate([[0.0], np.cumsum(step)])
+        measured = names["position"]
     else:
         tp, surge_y = np.zeros(0), np.zeros(0)
+        measured = (names["position"] if len(rec.position_t) < 5 else
+                    f"{names['heading']} to lay the fixes along (the surge is measured along "
+                    f"the heading)")
     surge = fit_axis(rec.command_t, rec.thrust, tp, surge_y, rec.segments, ("p1", "p2"),
                      (default.p1, default.p2), unit="m", window=1e9,
                      track=(rec.position_t, rec.east, rec.north, rec.heading_t, rec.heading)
-                     if len(tp) else None)
-    if surge.values is None and yaw.values is None:
+                     if len(tp) else None, measured=measured, command=names["thrust"])
+    if surge.values is None and yaw.values is None and not (surge.failed or yaw.failed):
         raise IdentificationError(f"{rec.source}: nothing to identify: surge: {surge.reason}; "
                                   f"yaw: {yaw.reason}")
     p1, p2 = surge.values if surge.values is not None else (default.p1, default.p2)
