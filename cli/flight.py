@@ -410,6 +410,8 @@ def _run_folaga(args, out, journal) -> int:
     # below, which stops the thrust, and `gozone: interrupted`.
     previous_term = _sigterm_interrupts()
     try:
+        # the log and the live view first: the bathymetry and the proof's sets take a moment
+        view = _vehicle_view(args, out, mission, plan, net, journal)
         rospy.init_node("gozone", disable_signals=True)
         try:
             settings = None
@@ -431,7 +433,7 @@ def _run_folaga(args, out, journal) -> int:
         sup = (Supervisor.resume(journal, expect=net) if args.resume
                else Supervisor(net, journal=journal, sensors=("echosounder", "compass")))
         vehicle.set_state_source(lambda: {**sup.state(), "marking": {sup.place: 1}})
-        view = _vehicle_view(args, out, mission, plan, net, journal, sup)
+        view.attach(sup)
         first: list = []
         forwarded = [0]
 
@@ -545,6 +547,7 @@ def _run_riptide(args, out, journal) -> int:
             sup.report_event(e["t"], f"riptide_{e['kind']}", detail)
 
     try:
+        view = _vehicle_view(args, out, mission, plan, net, journal)  # before the bridge runs
         try:
             bridge = RiptideBridge.connect(prefer="auto", host=args.moos_host,
                                            port=args.moos_port, moos_file=args.moos,
@@ -554,7 +557,7 @@ def _run_riptide(args, out, journal) -> int:
             raise UsageError(f"cannot reach the Riptide's MOOSDB: {exc}") from None
         sup = (Supervisor.resume(journal, expect=net) if args.resume
                else Supervisor(net, journal=journal, sensors=("echosounder", "compass")))
-        view = _vehicle_view(args, out, mission, plan, net, journal, sup)
+        view.attach(sup)
         first: list = []
 
         def watch(obs, cmd):
@@ -840,15 +843,21 @@ def _linger(args, view, ended: bool = True) -> None:
             signal.signal(signal.SIGTERM, previous)
 
 
-def _vehicle_view(args, out, mission, plan, net, journal, sup):
+def _vehicle_view(args, out, mission, plan, net, journal):
     """The view of a run on a real vehicle: its MCAP log beside the journal (always), the
-    live server with --live; no track (a vehicle does not know where it is)."""
+    live server with --live; no track (a vehicle does not know where it is). The mission's
+    bathymetry, when it has one that loads, is the station's map and the proof's sets."""
     from gozone_runtime.view import mcap_beside
 
     mcap = getattr(args, "mcap", None) or mcap_beside(journal, args.resume)
-    view = _open_view(args, out, mission, plan, net, None, mcap, None)
+    bathy = None
+    if getattr(args, "bathymetry", None) or mission.bathymetry:
+        try:
+            bathy = load_bathymetry(args, mission)
+        except (OSError, ValueError, UsageError):  # the run needs no bathymetry: no map
+            bathy = None
+    view = _open_view(args, out, mission, plan, net, bathy, mcap, None)
     view.log_path = mcap
-    view.attach(sup)
     return view
 
 
