@@ -362,3 +362,36 @@ def test_a_bag_without_gps_says_what_it_lacks(tmp_path, capsys):
     assert captured.out == "" and captured.err == (
         f"gozone: error: {bare}: nothing to identify: surge: no /sensor_gps fixes while "
         f"commanded; yaw: no /sensor_heading readings while commanded\n")
+
+
+def test_the_yaw_intervals_from_the_simulator_hold_the_truth_at_their_stated_rate():
+    # The project's own model at dt = 0.1 s (its RK4 step is the identifier's): turns on the
+    # spot and coasting, a 10 Hz compass with 1.5 deg of noise, several noise seeds. With the
+    # model error gone the 95% intervals hold the true p5 and p6 about 95% of the time: at
+    # least 9 of 12 (if each held with probability 0.95, fewer than 9 has odds of 0.2 %).
+    from vehicles.folaga_model import FolagaModel
+
+    model = FolagaModel(FolagaParams(*TRUE))
+    held, fits = 0, []
+    for seed in range(6):
+        rng = np.random.default_rng(100 + seed)
+        state, rows, k = (0.0, 0.0, 30.0, 0.0, 0.0), [], 0
+        for u1 in (0.3, 0.6, 1.0, -0.5, -1.0):
+            for duration, u in ((25.0, u1), (25.0, 0.0)):
+                for _ in range(int(round(duration / 0.1))):
+                    rows.append((round(0.1 * k, 6), None, None,
+                                 (state[2] + rng.normal(0, 1.5)) % 360.0, 0.0, u))
+                    state = model.step(state, 0.0, u, 0.1)
+                    k += 1
+        from vehicles.identify import Record
+        a = np.array([(t, h, u) for t, _, _, h, _, u in rows])
+        rec = Record(a[:, 0], np.zeros(len(a)), a[:, 2], a[:, 0], a[:, 1], np.zeros(0),
+                     np.zeros(0), np.zeros(0), source="turns")
+        fit = identify(rec).yaw
+        for true, (lo, hi) in zip(TRUE[2:], fit.intervals):
+            held += lo <= true <= hi
+        fits.append(fit.values)
+    assert held >= 9, (held, fits)
+    # and unbiased: the mean over the seeds within 0.3 % of the truth (the intervals' width)
+    mean = np.mean(np.array(fits), axis=0)
+    assert abs(mean[0] / TRUE[2] - 1) < 0.003 and abs(mean[1] / TRUE[3] - 1) < 0.003, mean

@@ -60,12 +60,37 @@ from typing import Optional, Tuple
 from vehicles.protocol import Command
 from vehicles.sim import FOLAGA, Seabed, SimVehicle, VehicleProfile
 
-__all__ = ["sawtooth", "HeadingEKF", "HeadingPD", "FolagaParams", "FolagaModel", "FolagaSim",
+__all__ = ["sawtooth", "axis_step", "HeadingEKF", "HeadingPD", "FolagaParams", "FolagaModel",
+           "FolagaSim",
            "FOLAGA_PARAMS", "ParamsError", "ParameterFile", "read_parameter_file", "load_params",
            "save_params"]
 
 _RAD = math.pi / 180.0
 _DEG = 180.0 / math.pi
+
+
+def axis_step(a: float, p_frot: float, v: float, h: float) -> Tuple[float, float]:
+    """One RK4 step of an axis of eq. 3.7, ``M' = V, V' = a - p_frot V|V|``, the command
+    (``a = p_prop u|u|``) held over the step: ``(how far M moves, the new V)``.
+
+    The simulator (:class:`FolagaModel`, :class:`FolagaSim`) and the identifier
+    (:mod:`vehicles.identify`) integrate with this one step, so that parameters identified
+    from the simulator's own records are the simulator's, not those of another integration
+    (semi-implicit Euler at 0.1 s put the yaw drag 3 % off).
+
+    >>> d, v = axis_step(0.2, 0.2, 0.0, 0.1)
+    >>> round(d, 6), round(v, 6)
+    (0.001, 0.019997)
+    """
+    k1 = a - p_frot * v * abs(v)
+    v2 = v + 0.5 * h * k1
+    k2 = a - p_frot * v2 * abs(v2)
+    v3 = v + 0.5 * h * k2
+    k3 = a - p_frot * v3 * abs(v3)
+    v4 = v + h * k3
+    k4 = a - p_frot * v4 * abs(v4)
+    return (h * (v + 2.0 * v2 + 2.0 * v3 + v4) / 6.0,
+            v + h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0)
 
 
 def sawtooth(angle: float) -> float:
@@ -373,7 +398,7 @@ FOLAGA_PARAMS = FolagaParams()
 
 
 class FolagaModel:
-    """Eq. 3.6 in the plane, integrated by semi-implicit Euler steps.
+    """Eq. 3.6 in the plane, integrated by RK4 steps per axis (:func:`axis_step`).
 
     State ``(east, north, heading deg, v m/s, r rad/s)``; inputs ``u0`` in [0, 1] and ``u1``
     in [-1, 1] (clipped). :class:`FolagaSim` runs the same arithmetic inline.
@@ -403,17 +428,19 @@ class FolagaModel:
                 p.p1 * u0 * abs(u0) - p.p2 * v * abs(v), p.p5 * u1 * abs(u1) - p.p6 * r * abs(r))
 
     def step(self, state, u0: float, u1: float, dt: float):
-        """The state ``dt`` seconds on: speeds first, then heading and position with the new
-        speeds (semi-implicit Euler: stable for dt well below the time constants)."""
+        """The state ``dt`` seconds on, the commands held: each axis by the RK4 step
+        :func:`axis_step` (the identifier's), the distance run laid along the heading at
+        mid-step."""
         east, north, psi, v, r = state
-        _, _, _, dv, dr = self.derivatives(state, u0, u1)
-        v += dv * dt
-        r += dr * dt
-        psi = (psi + r * _DEG * dt) % 360.0
-        a = psi * _RAD
-        east += (v * math.sin(a) + self.current[0]) * dt
-        north += (v * math.cos(a) + self.current[1]) * dt
-        return (east, north, psi, v, r)
+        p = self.params
+        u0 = min(1.0, max(0.0, u0))
+        u1 = min(1.0, max(-1.0, u1))
+        run, v = axis_step(p.p1 * u0 * u0, p.p2, v, dt)
+        turn, r = axis_step(p.p5 * u1 * abs(u1), p.p6, r, dt)
+        a = psi * _RAD + 0.5 * turn
+        east += run * math.sin(a) + self.current[0] * dt
+        north += run * math.cos(a) + self.current[1] * dt
+        return (east, north, (psi + turn * _DEG) % 360.0, v, r)
 
 
 class FolagaSim(SimVehicle):
@@ -552,13 +579,14 @@ class FolagaSim(SimVehicle):
             self._control()
         self._ctrl_count = c
         dt = self._dt
-        u0, u1, v, r = self._u0, self._u1, self._v, self._r
-        v = self._v = v + (self._p1 * u0 * u0 - self._p2 * v * abs(v)) * dt
-        r = self._r = r + (self._p5 * u1 * abs(u1) - self._p6 * r * abs(r)) * dt
-        psi = self._psi = (self._psi + r * _DEG * dt) % 360.0
-        a = psi * _RAD
-        self._x += (v * math.sin(a) + self._ce) * dt
-        self._y += (v * math.cos(a) + self._cn) * dt
+        u0, u1 = self._u0, self._u1
+        # as FolagaModel.step: the identifier's RK4 step per axis, the run along mid-step
+        run, self._v = axis_step(self._p1 * u0 * u0, self._p2, self._v, dt)
+        turn, self._r = axis_step(self._p5 * u1 * abs(u1), self._p6, self._r, dt)
+        a = self._psi * _RAD + 0.5 * turn
+        self._psi = (self._psi + turn * _DEG) % 360.0
+        self._x += run * math.sin(a) + self._ce * dt
+        self._y += run * math.cos(a) + self._cn * dt
         self._tick()
 
 

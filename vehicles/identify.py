@@ -44,7 +44,7 @@ from typing import List, Optional, Tuple
 
 import numpy as np
 
-from vehicles.folaga_model import FOLAGA_PARAMS, FolagaParams
+from vehicles.folaga_model import FOLAGA_PARAMS, FolagaParams, axis_step
 
 __all__ = ["Record", "AxisFit", "Identification", "IdentificationError", "read_log",
            "read_csv_log", "read_bag_log", "identify", "fit_axis"]
@@ -434,17 +434,8 @@ def _grid(t_cmd, c_cmd, t_meas, start, end, h_max):
     return h.tolist(), c.tolist(), where, grid
 
 
-def _rk4(a, pf, v, hk):
-    """One RK4 step of ``M' = V, V' = a - pf V|V|``: (how far M moves, the new V)."""
-    k1 = a - pf * v * abs(v)
-    v2 = v + 0.5 * hk * k1
-    k2 = a - pf * v2 * abs(v2)
-    v3 = v + 0.5 * hk * k2
-    k3 = a - pf * v3 * abs(v3)
-    v4 = v + hk * k3
-    k4 = a - pf * v4 * abs(v4)
-    return (hk * (v + 2.0 * v2 + 2.0 * v3 + v4) / 6.0,
-            v + hk * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0)
+#: One RK4 step of an axis: the simulator's own (so that what is identified from it is it).
+_rk4 = axis_step
 
 
 def _integrate(pp, pf, m0, v0, h, c, where):
