@@ -16,6 +16,7 @@ test: setup
 bench: setup
 	$(PY) bench/reasoning.py
 	$(PY) bench/petri.py
+	$(PY) bench/world.py
 	$(PY) bench/runtime.py
 	$(PY) bench/campaign.py
 	$(PY) bench/discover.py

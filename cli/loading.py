@@ -3,9 +3,12 @@ net, the bathymetry and the Folaga's parameters."""
 
 from __future__ import annotations
 
+import os
+
 from .common import Progress, UsageError
 
-__all__ = ["plan_and_mission", "validated_net", "load_bathymetry", "folaga_params"]
+__all__ = ["plan_and_mission", "validated_net", "load_bathymetry", "folaga_params",
+           "world_and_plan"]
 
 
 def plan_and_mission(args, out):
@@ -44,6 +47,7 @@ def validated_net(args, out, observe_period=None):
     if found is None:
         return None
     mission, plan = found
+    plan, _ = world_and_plan(args, mission, plan)  # the timeouts the bathymetry caps
     period = mission.control_period
     if observe_period is not None and observe_period > period:
         period = observe_period
@@ -62,14 +66,37 @@ def validated_net(args, out, observe_period=None):
     return mission, plan, net
 
 
+_LOADED: dict = {}  # (path, origin, kriging) -> Bathymetry: the proof and the flight share it
+
+
 def load_bathymetry(args, mission):
     from bathymetry import Bathymetry
 
-    path = args.bathymetry or mission.bathymetry
+    path = getattr(args, "bathymetry", None) or mission.bathymetry
     if path is None:
         raise UsageError("no bathymetry: give --bathymetry F, or `bathymetry: FILE` in the "
                          "mission")
-    return Bathymetry.load(path, origin=mission.origin, kriging=getattr(args, "kriging", None))
+    key = (os.path.abspath(path), mission.origin, getattr(args, "kriging", None))
+    if key not in _LOADED:
+        _LOADED.clear()
+        _LOADED[key] = Bathymetry.load(path, origin=mission.origin,
+                                       kriging=getattr(args, "kriging", None))
+    return _LOADED[key]
+
+
+def world_and_plan(args, mission, plan):
+    """The plan with every step's timeout (capped where the bathymetry shortens it) and the
+    proof in the world (DESIGN section 6), on ``--bathymetry`` or the mission's own; the proof
+    is None without a bathymetry (or when the mission's file is missing: ``check`` warns)."""
+    from petri.world import mission_world, plan_timeouts
+
+    given = getattr(args, "bathymetry", None)
+    path = given or mission.bathymetry
+    if path is None or (given is None and not os.path.exists(path)):
+        return plan_timeouts(plan, mission), None
+    world = mission_world(mission, plan, load_bathymetry(args, mission),
+                          name=os.path.basename(path))
+    return plan_timeouts(plan, mission, world), world
 
 
 def folaga_params(args):

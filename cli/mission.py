@@ -10,7 +10,7 @@ import os
 
 from .common import (DOT_DRAWN, EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK, Progress, UsageError,
                      max_steps_option, memory_size, positive_int, write_file)
-from .loading import plan_and_mission
+from .loading import plan_and_mission, world_and_plan
 
 __all__ = ["register", "cmd_check", "cmd_compile", "cmd_query", "cmd_net", "cmd_validate"]
 
@@ -52,11 +52,18 @@ def register(sub) -> None:
                        description="Prove the mission net of MISSION's plan for QUERY "
                                    "sound (every run ends in done or a safe abort, no "
                                    "deadlock, every transition can fire), by exploring its "
-                                   "state classes; or, with --pnml F instead of MISSION QUERY, "
+                                   "state classes, and, with a bathymetry (the mission's or "
+                                   "--bathymetry F), the plan safe in the world (--plot F.png "
+                                   "draws it); or, with --pnml F instead of MISSION QUERY, "
                                    "analyse a PNML P/T net (deadlocks, bounds, liveness).")
     c.add_argument("mission", metavar="MISSION", nargs="?")
     c.add_argument("query", metavar="QUERY", nargs="?")
     c.add_argument("--pnml", metavar="F", help="analyse this PNML file instead")
+    c.add_argument("--bathymetry", metavar="F",
+                   help="prove the plan in the world on this bathymetry instead of the "
+                        "mission's own (point file, NetCDF or GeoTIFF)")
+    c.add_argument("--plot", metavar="F.png",
+                   help="draw where the vehicle can be, step by step, over the bathymetry")
     c.add_argument("--max-states", metavar="N", type=positive_int,
                    help="stop after N states (status incomplete, exit 3); default 10^7 for "
                         "--pnml")
@@ -126,6 +133,8 @@ def cmd_query(args, out) -> int:
             else:
                 out.text(exc.reason)
             return EXIT_NEGATIVE
+        mission = reasoner.mission
+    plan, _ = world_and_plan(args, mission, plan)  # every timeout, capped by the bathymetry
     if args.json:
         out.json(plan.to_dict())
     else:
@@ -142,6 +151,7 @@ def cmd_net(args, out) -> int:
     if found is None:
         return EXIT_NEGATIVE
     mission, plan = found
+    plan, _ = world_and_plan(args, mission, plan)
     net = build_mission_net(plan, mission)
     written = []
     if args.pnml:
@@ -183,6 +193,9 @@ def cmd_validate(args, out) -> int:
     if args.pnml:
         if args.mission or args.query:
             raise UsageError("give either MISSION QUERY or --pnml F, not both")
+        if args.bathymetry or args.plot:
+            raise UsageError("--bathymetry and --plot prove a mission's plan; a PNML net has "
+                             "none")
         from petri.explore import DEFAULT_MAX_STATES, default_max_memory
         report = validate_net(read_pnml(args.pnml), args.max_states or DEFAULT_MAX_STATES,
                               max_memory=args.max_memory or default_max_memory())
@@ -194,11 +207,21 @@ def cmd_validate(args, out) -> int:
             return EXIT_NEGATIVE
         mission, plan = found
         from petri.explore import default_max_memory
+        from petri.world import attach_world, plot_world
+        plan, world = world_and_plan(args, mission, plan)
+        if args.plot and world is None:
+            raise UsageError("--plot draws the proof in the world: give --bathymetry F, or "
+                             "`bathymetry: FILE` in the mission")
         net = build_mission_net(plan, mission)
         with Progress("validate", quiet=args.json) as progress:
             progress.say(f"proving the mission net ({len(net.places)} places)")
             report = validate_mission(net, args.max_states,
                                       max_memory=args.max_memory or default_max_memory())
+        attach_world(report, world)
+        if args.plot:
+            from .loading import load_bathymetry
+            plot_world(world, load_bathymetry(args, mission), args.plot, plan=plan,
+                       zones={z: (v.east, v.north) for z, v in mission.zones.items()})
     if args.json:
         out.json(report.to_dict())
     else:

@@ -77,6 +77,9 @@ class Report:
     limit: Optional[str] = None
     budget_transitions: list = field(default_factory=list)  # the default endurance budget
     budget_cuts: Optional[float] = None  # the mission's own max_duration, when it can fire
+    # The proof in the world (petri.world): its JSON and its line; None: no bathymetry.
+    world: Optional[dict] = None
+    world_text: Optional[str] = None
 
     @property
     def status(self) -> str:
@@ -95,13 +98,22 @@ class Report:
                 "duration": self.duration,
                 "defects": [d.to_dict() for d in self.defects], "complete": self.complete,
                 "max_states": self.max_states, "limit": getattr(self, "limit", None),
-                "hangs": list(self.hangs)}
+                "hangs": list(self.hangs), **self._world_dict()}
+
+    def _world_dict(self) -> dict:
+        if self.kind != "mission":
+            return {}
+        return {"world": self.world if self.world is not None else
+                {"status": "unknown", "assumptions": None, "steps": [],
+                 "reason": "no bathymetry: the proof covers the net alone"}}
 
     def text(self) -> str:
         """The short report a person reads at a glance."""
         verdict = {"ok": "SOUND", "defects": f"{len(self.defects)} DEFECT(S)",
                    "incomplete": f"INCOMPLETE ({getattr(self, 'limit', None) or f'stopped at {self.max_states} states'}"
                                  "; what follows is only what was seen)"}[self.status]
+        if self.kind == "mission" and self.status == "ok" and self.world is None:
+            verdict += " (the net alone: no bathymetry, the world is unknown)"
         lines = [f"{self.net}: {verdict}",
                  f"  states {self.states}, edges {self.edges}, deadlocks {self.deadlocks}, "
                  f"safe {_yes_no(self.safe)}, bound {self.bound}"]
@@ -120,6 +132,8 @@ class Report:
                 lines.append(f"  note: max_duration {self.budget_cuts:g} s can end a run in "
                              "abort (it fires in the proof): the bounds are those of the runs "
                              "it lets finish")
+        if self.world_text is not None:
+            lines.append("  world: " + self.world_text)
         if self.dead_transitions is None:
             lines.append("  can never fire: unknown (the search was cut short)")
         elif self.dead_transitions:

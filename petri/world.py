@@ -84,7 +84,7 @@ from .mission_net import _expected
 
 __all__ = ["PING_PERIOD", "CONTROL_PERIOD", "TURN_RATE", "STOP_TIME", "SURFACE_TIME",
            "MAX_CELLS", "Assumptions", "StepWorld", "WorldProof", "prove_world",
-           "plan_timeouts", "default_timeouts", "mission_world", "plot_world"]
+           "plan_timeouts", "default_timeouts", "mission_world", "plot_world", "attach_world"]
 
 #: s: the echosounder gives a reading at least this often (the Riptide's 2 Hz; the Folaga 5 Hz).
 PING_PERIOD = 0.5
@@ -328,20 +328,26 @@ class _Raster:
         is kept when its square meets the exact sum. Returns (array, row0, col0)."""
         dx, dy = self.cell
         box = np.array([[-dx, -dy], [dx, -dy], [dx, dy], [-dx, dy]]) * (1 + 1e-9)
-        hull = _hull(_sum(polygon, box))
+        hull = _sum(polygon, box)  # convex, counter-clockwise
         lo = np.floor(hull.min(axis=0) / (dx, dy)).astype(int)
         hi = np.ceil(hull.max(axis=0) / (dx, dy)).astype(int)
         ox = np.arange(lo[0], hi[0] + 1) * dx
         oy = np.arange(lo[1], hi[1] + 1) * dy
-        px, py = np.meshgrid(ox, oy)
-        inside = np.ones(px.shape, dtype=bool)
-        n = len(hull)
-        scale = max(dx, dy) * 1e-9
-        for k in range(n):  # counter-clockwise hull: every point left of every edge
-            ax, ay = hull[k]
-            bx, by = hull[(k + 1) % n]
-            inside &= (bx - ax) * (py - ay) - (by - ay) * (px - ax) >= -scale * (
-                abs(bx - ax) + abs(by - ay))
+        # each row of offsets meets the convex polygon in one interval [xl, xr]: the extreme
+        # abscissae of the edges crossing that row (both ends of a horizontal edge)
+        a, b = hull, np.roll(hull, -1, axis=0)
+        eps = max(dx, dy) * 1e-9
+        y0, y1 = a[:, 1:2], b[:, 1:2]
+        x0, x1 = a[:, 0:1], b[:, 0:1]
+        rows = oy[None, :]
+        span = (rows >= np.minimum(y0, y1) - eps) & (rows <= np.maximum(y0, y1) + eps)
+        flat = np.abs(y1 - y0) <= eps
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.clip(np.where(flat, 0.0, (rows - y0) / (y1 - y0)), 0.0, 1.0)
+        x = x0 + t * (x1 - x0)
+        xl = np.min(np.where(span, np.where(flat, np.minimum(x0, x1), x), np.inf), axis=0)
+        xr = np.max(np.where(span, np.where(flat, np.maximum(x0, x1), x), -np.inf), axis=0)
+        inside = (ox[None, :] >= xl[:, None] - eps) & (ox[None, :] <= xr[:, None] + eps)
         return inside, int(lo[1]), int(lo[0])
 
     def dilate(self, mask: np.ndarray, polygon: np.ndarray) -> np.ndarray:
@@ -608,6 +614,15 @@ def prove_world(plan: Plan, bathy, *, zones: dict, assumptions: Optional[Assumpt
         previous = s.heading
         if not start.any():
             break
+    # A cap holds for a step whose start set is proved: every step before it free of problems.
+    # Past the first step with a problem the sets say where a vehicle could be if the
+    # assumptions failed there, not where it is, and their caps could stop every flight for
+    # nothing: those steps keep their own timeout (the proof has reported the world unsafe).
+    failed = False
+    for sw in out:
+        if failed and sw.capped:
+            sw.timeout, sw.capped = sw.uncapped, False
+        failed = failed or bool(sw.problems)
     return WorldProof(label, a, out, raster, _time.perf_counter() - started)
 
 
@@ -670,27 +685,32 @@ def _prove_step(i, s: PlanStep, t_out, start, previous, a: Assumptions, raster: 
             else:
                 lo = mid
         sw.timeout, sw.capped = max(0.0, lo - a.control_period), True
+        touched = swept(0.0, hi)  # the course that reaches the danger first
 
     if isinstance(u, Crosses):
-        occupied, nominal, end, sw.duration = _crossing(i, s, u, start, motion, a, raster,
-                                                        sw.timeout, t_out, dt, problems)
-        if sw.capped and nominal is not None:
-            # what the vehicle would do with an honest sounder and no cap
+        # windows of four cells of travel: each sum is exact whatever its length, the
+        # window only sets how finely the end of the step is timed
+        occupied, _, end, sw.duration = _crossing(i, s, u, start, motion, a, raster,
+                                                        sw.timeout, t_out, 2 * dt, problems)
+        if sw.capped and sw.duration is None:
+            # the step may not end before its cap: what the course meets there (the course
+            # ignoring the sounder, the vehicles that have not fired being on it)
+            nominal = touched & danger
             bad = nominal & near_shallow
             if bad.any():
                 problems.append(_problem(
                     "shallow_reachable", i, s, _where(raster, bad),
                     f"before it meets its isobath the vehicle may come within "
                     f"{a.stop_distance:.1f} m (its stopping distance) of water shallower than "
-                    f"{a.min_depth + a.depth_error:g} m (min_depth + depth error); the timeout "
-                    f"is capped at {sw.timeout:.1f} s"))
+                    f"{a.min_depth + a.depth_error:g} m (min_depth + depth error) after "
+                    f"{sw.timeout + a.control_period:.1f} s"))
             off = nominal & near_unknown
             if off.any():
                 problems.append(_problem(
                     "off_survey", i, s, _where(raster, off),
                     f"before it meets its isobath the vehicle may come within "
-                    f"{a.stop_distance:.1f} m (its stopping distance) of unsurveyed ground; the "
-                    f"timeout is capped at {sw.timeout:.1f} s"))
+                    f"{a.stop_distance:.1f} m (its stopping distance) of unsurveyed ground after "
+                    f"{sw.timeout + a.control_period:.1f} s"))
     else:
         if isinstance(u, Elapsed):
             window = (u.seconds, u.seconds + a.control_period)
@@ -713,7 +733,7 @@ def _prove_step(i, s: PlanStep, t_out, start, previous, a: Assumptions, raster: 
                 f" m (its stopping distance) of "
                 + (f"water shallower than {a.min_depth + a.depth_error:g} m"
                    if kind == "shallow_reachable" else "unsurveyed ground")
-                + f"; the timeout is capped at {sw.timeout:.1f} s"))
+                + f" after {sw.timeout + a.control_period:.1f} s"))
             occupied = swept(0.0, sw.timeout)
             end = np.zeros(raster.shape, dtype=bool)
             sw.duration = None
@@ -738,68 +758,117 @@ def _prove_step(i, s: PlanStep, t_out, start, previous, a: Assumptions, raster: 
 def _crossing(i, s, u: Crosses, start, motion: _Motion, a: Assumptions, raster: _Raster,
               timeout, t_out, dt, problems):
     """March an isobath step: (occupied until the timeout, the honest course without the cap
-    when it differs, the end set, the duration window or None)."""
+    when it differs, the end set, the duration window or None).
+
+    Vehicles are unarmed (``waiting``) or armed. They may arm in cells where a reading on the
+    near side past the hysteresis is possible, and certainly have once they have been for
+    ``confirm_time`` of travel where it is certain; armed, they may fire where a reading
+    beyond the isobath is possible and certainly have once they have been beyond it for as
+    long. Each set is two over-approximations intersected: the sum from the start set (tight,
+    but blind to history) and the set marched window by window with the fired (or armed) cells
+    taken out for good (loose alone, its rounding growing each window)."""
     occupied = np.zeros(raster.shape, dtype=bool)
     end = np.zeros(raster.shape, dtype=bool)
-    deeper, doubtful = _side(u, start, motion, a, raster)
-    if deeper is None:
-        problems.append(_problem("isobath_not_reached", i, s, _where(raster, doubtful),
-                                 f"the detector may never arm: the step may start inside the "
-                                 f"{u.depth:g} m isobath's hysteresis band or beyond it"))
-        fire_may = fire_deep = None
+    empty = np.zeros(raster.shape, dtype=bool)
+    D, h, ed = u.depth, a.hysteresis, a.depth_error
+    reach = _disc(a.ground_speed * a.confirm_time)
+    if u.going is None:  # the side the detector arms on is the first it confirms
+        deeper, doubtful = _side(u, start, motion, a, raster)
+        if deeper is None:
+            problems.append(_problem("isobath_not_reached", i, s, _where(raster, doubtful),
+                                     f"the detector may never arm: the step may start inside "
+                                     f"the {u.depth:g} m isobath's hysteresis band"))
+            return occupied, None, end, None
+        waiting, armed = empty, start  # armed within the first confirm_time: see _side
+        arm_may = near = None
     else:
-        D, ed = u.depth, a.depth_error
+        deeper = u.going == "deeper"
         with np.errstate(invalid="ignore"):
             if deeper:
-                beyond = raster.known & (raster.dmin > D + ed)
-                fire_may = raster.known & (raster.dmax > D - ed)
+                near = raster.known & (raster.dmax < D - h - ed)
+                arm_may = raster.known & (raster.dmin < D - h + ed)
             else:
-                beyond = raster.known & (raster.dmax < D - ed)
-                fire_may = raster.known & (raster.dmin < D + ed)
-        # certainly fired: beyond the isobath for the last confirm_time of travel at least
-        fire_deep = ~raster.dilate(~beyond, _disc(a.ground_speed * a.confirm_time))
+                near = raster.known & (raster.dmin > D + h + ed)
+                arm_may = raster.known & (raster.dmax > D + h - ed)
+        waiting, armed = start, empty
+    with np.errstate(invalid="ignore"):
+        if deeper:
+            beyond = raster.known & (raster.dmin > D + ed)
+            fire_may = raster.known & (raster.dmax > D - ed)
+        else:
+            beyond = raster.known & (raster.dmax < D - ed)
+            fire_may = raster.known & (raster.dmin < D + ed)
+    fire_sure = ~raster.dilate(~beyond, reach)
     nominal = np.zeros(raster.shape, dtype=bool)
     t, t_first, t_end = 0.0, None, None
-    # Two over-approximations of the vehicles still running, intersected: the sum from the
-    # start set (tight, but blind to history: past a band of certain firing it would bring
-    # fired vehicles back where the bottom turns again) and ``alive``, marched window by
-    # window with the fired cells taken out for good (loose alone, its rounding growing
-    # each window; the intersection keeps it within the first).
-    alive = start
     zero = np.zeros((1, 2))
+    # While an unarmed vehicle may be on the near side, short windows: arming is checked at
+    # their ends, and a vehicle that passes through the near side between two checks stays
+    # unarmed in the proof (sound, but loose).
+    fine = min(dt, max(0.25, 0.5 * min(raster.cell) / a.ground_speed))
+    outside: list = []  # (window end, the window's unarmed cells off the near side)
     while t < t_out - 1e-9:
-        t1 = min(t + dt, t_out)
+        arming_soon = near is not None and waiting.any() and (waiting & near).any()
+        t1 = min(t + (fine if arming_soon else dt), t_out)
+        for cut in (motion.turn_time, a.confirm_time):  # one phase a window, and a check at
+            if t < cut < t1:                            # the first moment arming is sure
+                t1 = cut
         step = motion.increment(t, t1)
-        live = np.zeros(raster.shape, dtype=bool)
+        grow = _union(zero, step)
+        course = np.zeros(raster.shape, dtype=bool)
         for piece in motion.window(t, t1):
-            live |= raster.dilate(start, piece)
-        live &= raster.dilate(alive, _union(zero, step))
-        if fire_deep is not None:
-            live &= ~fire_deep
+            course |= raster.dilate(start, piece)
+        at_t1 = raster.dilate(start, motion.at(t1))
+        live_wait = course & raster.dilate(waiting, grow) if waiting.any() else empty
+        arming = live_wait & arm_may if arm_may is not None else empty
+        sources = armed | arming
+        live_armed = (course & raster.dilate(sources, grow) & ~fire_sure) if sources.any() \
+            else empty
+        live = live_wait | live_armed
         nominal |= live
         if t < timeout:
             occupied |= live
-            if fire_may is not None:
-                hit = live & fire_may
-                if hit.any():
-                    t_first = t if t_first is None else t_first
-                    end |= hit
-        now = raster.dilate(start, motion.at(t1)) & raster.dilate(alive, step)
-        if fire_deep is not None:
-            now &= ~fire_deep
-        alive = now
-        if not now.any():  # every vehicle has fired by t1
+            hit = live_armed & fire_may
+            if hit.any():
+                t_first = t if t_first is None else t_first
+                end |= hit
+        if waiting.any():
+            # A vehicle still unarmed at t1 >= confirm_time has been off the near side at some
+            # moment of the last confirm_time (else it armed): then it was in one of the
+            # recent windows' off-side cells, and has come at most ``reach`` from there.
+            outside.append((t1, live_wait & ~near))
+            waiting = at_t1 & raster.dilate(waiting, step)
+            if t1 >= a.confirm_time:
+                recent = np.zeros(raster.shape, dtype=bool)
+                for t_end_window, cells in outside:
+                    if t_end_window >= t1 - a.confirm_time - 1e-9:
+                        recent |= cells
+                outside = [(te, c) for te, c in outside if te >= t1 - a.confirm_time - 1e-9]
+                waiting &= raster.dilate(recent, reach) if recent.any() else empty
+        nxt = empty
+        if armed.any():
+            nxt = raster.dilate(armed, step)
+        if arming.any():
+            nxt = nxt | raster.dilate(arming, grow)
+        armed = at_t1 & nxt & ~fire_sure
+        if not waiting.any() and not armed.any():  # every vehicle has fired by t1
             t_end = t1
+            break
+        if t1 >= timeout:  # the supervisor stops it there
             break
         t = t1
     if t_end is None or t_end > timeout:
-        if fire_deep is not None:
-            at = _where(raster, alive, fallback=occupied if occupied.any() else start)
-            problems.append(_problem(
-                "isobath_not_reached", i, s, at,
-                f"the {u.depth:g} m isobath ({u.going or 'either way'}) is not met from every "
-                f"possible position within the {'capped ' if timeout < t_out else ''}timeout "
-                f"{timeout:.1f} s"))
+        left = waiting if waiting.any() else armed
+        at = _where(raster, left, fallback=occupied if occupied.any() else start)
+        if waiting.any():
+            why = (f"the detector may never arm: the vehicle may not be on the near side of "
+                   f"the {u.depth:g} m isobath (past its hysteresis) within the "
+                   f"{'capped ' if timeout < t_out else ''}timeout {timeout:.1f} s")
+        else:
+            why = (f"the {u.depth:g} m isobath ({u.going or 'either way'}) is not met from "
+                   f"every possible position within the "
+                   f"{'capped ' if timeout < t_out else ''}timeout {timeout:.1f} s")
+        problems.append(_problem("isobath_not_reached", i, s, at, why))
         duration = None
     else:
         duration = (t_first if t_first is not None else 0.0, t_end + a.control_period)
@@ -843,11 +912,24 @@ def mission_world(mission: Mission, plan: Plan, bathy=None, *, name: Optional[st
     return prove_world(plan, bathy, zones=zones, mission=mission, name=name, **kwargs)
 
 
+def attach_world(report, world: Optional[WorldProof]) -> None:
+    """Put the proof in the world into a mission's validation report
+    (:class:`petri.validate.Report`): its JSON, its line, and each problem as a defect, so
+    that SOUND needs the world safe."""
+    from .validate import Defect
+    if world is None:
+        return
+    report.world = world.to_dict()
+    report.world_text = world.text().splitlines()[0]  # the problems follow as defects
+    for p in world.problems:
+        report.defects.append(Defect(p["kind"], p["message"]))
+
+
 def plan_timeouts(plan: Plan, mission: Optional[Mission] = None,
                   world: Optional[WorldProof] = None) -> Plan:
-    """The plan with every step's timeout set: capped by ``world`` where it shortened them,
-    else the net's default (the step's own, or the timeout factor times its expected time).
-    Steps the proof did not reach keep the default."""
+    """The plan with every step's timeout set: capped by ``world`` where it shortened them
+    (:func:`prove_world` caps no step past the first with a problem), else the net's default
+    (the step's own, or the timeout factor times its expected time)."""
     factor = mission.timeout_factor if mission is not None else 3.0
     pairs = [(t, False) for t in default_timeouts(plan, factor)]
     if world is not None:

@@ -7,6 +7,10 @@ GZ=.venv/bin/gozone
 SWIPL="$(bash scripts/setup-swipl.sh 2>/dev/null)/swipl"
 mkdir -p out
 say() { printf '\n\033[1m$ %s\033[0m\n' "$*"; }
+# validate exits 1 on defects, the proof in the world's included (docs/nets.md): the demo shows
+# them and goes on; a usage or internal error (2, 4) still stops it.
+verdict() { local rc=0; "$@" || rc=$?; [ "$rc" -le 1 ] || exit "$rc"
+            [ "$rc" -eq 0 ] || echo "(exit 1: defects, shown above)"; }
 
 say gozone check examples/ty_colo.yaml
 $GZ check examples/ty_colo.yaml
@@ -33,8 +37,8 @@ Q="loop small_l 2 times then loop big_l 2 times"   # the report's experiment (se
 say gozone query examples/ty_colo.yaml "\"$Q\""
 $GZ query examples/ty_colo.yaml "$Q"
 
-say gozone validate examples/ty_colo.yaml "\"$Q\""
-$GZ validate examples/ty_colo.yaml "$Q"
+say gozone validate examples/ty_colo.yaml "\"$Q\"" --plot out/ty_colo_world.png
+verdict $GZ validate examples/ty_colo.yaml "$Q" --plot out/ty_colo_world.png
 
 say gozone net examples/ty_colo.yaml "\"$Q\"" --pnml out/ty_colo.pnml --tina out/ty_colo.net --dot out/ty_colo_net.svg
 $GZ net examples/ty_colo.yaml "$Q" --pnml out/ty_colo.pnml --tina out/ty_colo.net --dot out/ty_colo_net.svg
@@ -60,7 +64,7 @@ say gozone query out/lake_certified.yaml "\"survey all\""
 $GZ query out/lake_certified.yaml "survey all" | tail -n 3
 
 say gozone validate out/lake_certified.yaml "\"survey all 2 times\""
-$GZ validate out/lake_certified.yaml "survey all 2 times"
+verdict $GZ validate out/lake_certified.yaml "survey all 2 times"
 
 say gozone simulate out/lake_certified.yaml "\"survey all 2 times\"" --plot out/lake.png
 $GZ simulate out/lake_certified.yaml "survey all 2 times" --plot out/lake.png

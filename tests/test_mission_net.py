@@ -303,8 +303,12 @@ def test_validate_cli_exit_codes(ty_colo, tmp_path):
         return p.returncode, p.stdout, p.stderr
 
     code, out, err = run(TY_COLO, "loop small_l 2 times then loop big_l 2 times", "--json")
-    assert code == 0, err
-    assert json.loads(out)["status"] == "ok"
+    doc = json.loads(out)
+    # the net is sound; the proof in the world (tests/test_world.py) decides the rest: exit 1
+    # on its defects alone
+    world_kinds = {"isobath_not_reached", "shallow_reachable", "off_survey"}
+    assert [d for d in doc["defects"] if d["kind"] not in world_kinds] == [], err
+    assert code == (0 if doc["world"]["status"] == "safe" else 1), err
     broken = build_mission_net(hand_plan([step("a", "b", {"elapsed": 5.0}),
                                           step("c", "d", {"elapsed": 5.0})]))
     f = tmp_path / "broken.pnml"

@@ -296,3 +296,94 @@ def test_simulated_vehicles_stay_inside_the_set(two_laps):
             sel = k == step
             inside = world.contains(step, e[sel], n[sel])
             assert inside.all(), (run, step + 1, e[sel][~inside][:1], n[sel][~inside][:1])
+
+
+# --- the command line ---------------------------------------------------------------------------
+MISSION = """gozone: 1
+name: lake
+speed: 1.0
+bathymetry: lake.xyz
+zones:
+  a: [175, 0]
+  b: [200, 0]
+  c: [200, 30]
+  d: [175, 30]
+cycles:
+  sq:
+    - {from: a, to: b, heading: 90, until: {crosses: 3.5, going: deeper}, cost: 40}
+    - {from: b, to: c, heading: 0, until: {elapsed: 30}}
+    - {from: c, to: d, heading: 270, until: {crosses: 3.0, going: shallower}, cost: 40}
+    - {from: d, to: a, heading: 180, until: {elapsed: 30}}
+"""
+
+
+@pytest.fixture(scope="module")
+def lake_mission(tmp_path_factory):
+    d = tmp_path_factory.mktemp("lake")
+    # a smaller survey than LAKE's (the point file is gridded at 1 m): one lap fits in it
+    xs, ys = np.meshgrid(np.arange(0, 261, 5.0), np.arange(-80, 81, 5.0))
+    np.savetxt(d / "lake.xyz", np.column_stack([xs.ravel(), ys.ravel(),
+                                                lake(xs, ys).ravel()]), fmt="%.4f")
+    (d / "lake.yaml").write_text(MISSION)
+    (d / "shore.yaml").write_text(MISSION.replace("{crosses: 3.0, going: shallower}, cost: 40",
+                                                  "{crosses: 0.3, going: shallower}, cost: 40"))
+    return d
+
+
+def _gozone(*args):
+    import io
+    import json
+    from contextlib import redirect_stdout
+
+    from cli.main import main
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        code = main([str(a) for a in args])
+    text = buf.getvalue()
+    return code, (json.loads(text) if "--json" in args else text)
+
+
+def test_validate_proves_the_world_and_plots_it(lake_mission, tmp_path):
+    code, doc = _gozone("validate", lake_mission / "lake.yaml", "loop sq 1 time", "--json",
+                        "--plot", tmp_path / "world.png")
+    assert code == 0, doc["defects"]
+    w = doc["world"]
+    assert w["status"] == "safe" and w["bathymetry"] == "lake.xyz"
+    assert len(w["steps"]) == 4 and all(s["problems"] == [] for s in w["steps"])
+    assert {"heading", "speed", "current", "depth", "start"} <= set(w["assumptions"])
+    assert (tmp_path / "world.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    code, text = _gozone("validate", lake_mission / "lake.yaml", "loop sq 1 time")
+    assert code == 0 and "SOUND" in text
+    assert "world: on lake.xyz, heading +/-3 deg, speed +/-10%, current <= 0.05 m/s, " \
+           "depth +/-0.1 m: SAFE" in text
+    # the plan and the net carry every timeout, the capped ones marked
+    code, plan = _gozone("query", lake_mission / "lake.yaml", "loop sq 1 time", "--json")
+    caps = [(s["timeout"], s.get("capped", False)) for s in plan["steps"]]
+    assert [round(t, 6) for t, _ in caps] == [round(s["timeout"], 6) for s in w["steps"]]
+    code, net = _gozone("net", lake_mission / "lake.yaml", "loop sq 1 time", "--json")
+    timeouts = sorted(t["interval"][0] for t in net["transitions"]
+                      if t["role"] == "timeout" and t["interval"][0] > 0)
+    assert timeouts == sorted(t for t, _ in caps)
+
+
+def test_validate_an_unsafe_world_exits_1(lake_mission):
+    code, doc = _gozone("validate", lake_mission / "shore.yaml", "loop sq 1 time", "--json")
+    assert code == 1 and doc["status"] == "defects" and doc["world"]["status"] == "unsafe"
+    kinds = {d["kind"] for d in doc["defects"]}
+    assert "isobath_not_reached" in kinds
+    code, text = _gozone("validate", lake_mission / "shore.yaml", "loop sq 1 time")
+    assert code == 1 and "SOUND" not in text and "UNSAFE" in text
+
+
+def test_validate_without_a_bathymetry_covers_the_net_alone(lake_mission, tmp_path):
+    bare = tmp_path / "bare.yaml"
+    bare.write_text(MISSION.replace("bathymetry: lake.xyz\n", ""))
+    code, text = _gozone("validate", bare, "loop sq 1 time")
+    assert code == 0 and "SOUND (the net alone: no bathymetry, the world is unknown)" in text
+    code, doc = _gozone("validate", bare, "loop sq 1 time", "--json")
+    assert doc["world"]["status"] == "unknown"
+    # --bathymetry brings the world in
+    code, doc = _gozone("validate", bare, "loop sq 1 time", "--json", "--bathymetry",
+                        lake_mission / "lake.xyz")
+    assert code == 0 and doc["world"]["status"] == "safe"
+    assert _gozone("validate", bare, "loop sq 1 time", "--plot", tmp_path / "x.png")[0] == 2

@@ -1,0 +1,117 @@
+"""Benchmark: the proof in the world (petri/world.py), time per step against the grid's size.
+
+Two kinds of rows, in one run:
+
+- the demo's missions on their own bathymetries (``examples/ty_colo.yaml`` with
+  ``loop small_l 2 times then loop big_l 2 times``, ``examples/bay.yaml`` with ``survey all``),
+  the proof alone (the bathymetry loaded before the clock starts) and its verdict;
+- a synthetic lake (a slope to a western shore, the bottom of ``tests/test_world.py``) gridded
+  at 4, 2, 1 and 0.5 m, proving two laps of a small square cycle: the same plan on ever more
+  cells. The proof's cost is that of its Minkowski sums (FFT over the window the set and its
+  motion span), so it follows the set's size in cells more than the grid's.
+
+The markdown table is printed and written to its section of ``docs/benchmarks.md``.
+
+Usage: ``.venv/bin/python bench/world.py [--quick] [--out docs/benchmarks.md]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from bathymetry import Bathymetry  # noqa: E402
+from petri.world import Assumptions, prove_world  # noqa: E402
+from reasoning import Reasoner, load_mission  # noqa: E402
+from reasoning.plan import Plan  # noqa: E402
+
+sys.path.insert(0, os.path.join(ROOT, "bench"))
+from report import write_section  # noqa: E402
+
+DEMOS = [("examples/ty_colo.yaml", "loop small_l 2 times then loop big_l 2 times"),
+         ("examples/bay.yaml", "survey all")]
+
+
+def lake(e, n):
+    return -0.5 + 0.02 * e + 0 * n
+
+
+def lake_plan() -> tuple:
+    zones = {"a": (175.0, 0.0), "b": (200.0, 0.0), "c": (200.0, 30.0), "d": (175.0, 30.0)}
+    lap = [("a", "b", 90.0, {"crosses": 3.5, "going": "deeper"}, 40.0),
+           ("b", "c", 0.0, {"elapsed": 30.0}, 30.0),
+           ("c", "d", 270.0, {"crosses": 3.0, "going": "shallower"}, 40.0),
+           ("d", "a", 180.0, {"elapsed": 30.0}, 30.0)] * 2
+    plan = Plan.from_dict({"query": "loop sq 2 times", "start": "a", "steps": [
+        {"from": a, "to": b, "kind": "leg", "cycle": "sq", "lap": None, "heading": h,
+         "cost": c, "until": u} for a, b, h, u, c in lap]})
+    return plan, zones
+
+
+def timed(fn, repeat):
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="one repeat, no 0.5 m grid")
+    ap.add_argument("--out", default=os.path.join(ROOT, "docs", "benchmarks.md"),
+                    help="write the table to this page's bench:world section ('' : nowhere)")
+    args = ap.parse_args(argv)
+    repeat = 1 if args.quick else 3
+    rows = []
+    total = 0.0
+    for path, query in DEMOS:
+        m = load_mission(os.path.join(ROOT, path))
+        with Reasoner(m) as r:
+            plan = r.query(query)
+        bathy = Bathymetry.load(m.bathymetry, origin=m.origin)
+        zones = {z: (v.east, v.north) for z, v in m.zones.items()}
+        secs, w = timed(lambda: prove_world(plan, bathy, zones=zones, mission=m), repeat)
+        total += secs
+        cells = w.raster.shape[0] * w.raster.shape[1]
+        rows.append((f"{os.path.basename(path)}: {query}", f"{len(bathy.x)} x {len(bathy.y)}",
+                     cells, len(plan.steps), len(w.steps), secs, w.status))
+    plan, zones = lake_plan()
+    for res in ((4.0, 2.0, 1.0) if args.quick else (4.0, 2.0, 1.0, 0.5)):
+        bathy = Bathymetry.from_function(lake, (0, -150, 300, 150), res)
+        secs, w = timed(lambda: prove_world(plan, bathy, zones=zones,
+                                            assumptions=Assumptions(speed=1.0)), repeat)
+        cells = w.raster.shape[0] * w.raster.shape[1]
+        rows.append((f"synthetic lake at {res:g} m: loop sq 2 times",
+                     f"{len(bathy.x)} x {len(bathy.y)}", cells, len(plan.steps), len(w.steps),
+                     secs, w.status))
+    lines = ["## The proof in the world: time per step against the grid (bench/world.py)", "",
+             "| mission and query | grid nodes | raster cells | plan steps | steps proved | "
+             "proof s | ms per step | verdict |", "|---|---|---|---|---|---|---|---|"]
+    for name, grid, cells, n, proved, secs, status in rows:
+        lines.append(f"| {name} | {grid} | {cells:,} | {n} | {proved} | {secs:.2f} | "
+                     f"{1000 * secs / max(proved, 1):.0f} | {status} |")
+    lines += ["", f"The demo's two missions: {total:.2f} s of proof together (target 10 s). "
+              f"Measured {datetime.date.today().isoformat()} on {os.cpu_count()} cores "
+              f"({platform.python_implementation()} {platform.python_version()}), best of "
+              f"{repeat}, the bathymetry loaded before the clock starts; default "
+              "`safety.errors` (heading +/-3 deg, speed +/-10%, current 0.05 m/s, depth "
+              "+/-0.1 m, start 5 m). A proof stops at the first step no vehicle can end "
+              "(steps proved < plan steps)."]
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        write_section("world", text, args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
