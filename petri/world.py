@@ -614,15 +614,16 @@ def prove_world(plan: Plan, bathy, *, zones: dict, assumptions: Optional[Assumpt
         previous = s.heading
         if not start.any():
             break
-    # A cap holds for a step whose start set is proved: every step before it free of problems.
-    # Past the first step with a problem the sets say where a vehicle could be if the
-    # assumptions failed there, not where it is, and their caps could stop every flight for
-    # nothing: those steps keep their own timeout (the proof has reported the world unsafe).
+    # A cap holds where the proof holds: a step free of problems whose steps before it are too.
+    # From the first step with a problem on, the sets say where a vehicle could be if the
+    # assumptions failed, not where it is, and a cap could stop every flight for nothing (a
+    # long leg whose speed error alone spans the water between its isobath and the shallows):
+    # those steps keep their own timeout, and validate has reported the world unsafe.
     failed = False
     for sw in out:
+        failed = failed or bool(sw.problems)
         if failed and sw.capped:
             sw.timeout, sw.capped = sw.uncapped, False
-        failed = failed or bool(sw.problems)
     return WorldProof(label, a, out, raster, _time.perf_counter() - started)
 
 
@@ -862,12 +863,16 @@ def _crossing(i, s, u: Crosses, start, motion: _Motion, a: Assumptions, raster: 
         at = _where(raster, left, fallback=occupied if occupied.any() else start)
         if waiting.any():
             why = (f"the detector may never arm: the vehicle may not be on the near side of "
-                   f"the {u.depth:g} m isobath (past its hysteresis) within the "
-                   f"{'capped ' if timeout < t_out else ''}timeout {timeout:.1f} s")
+                   f"the {u.depth:g} m isobath (past its hysteresis) within "
+                   f"{timeout:.1f} s" + (" (by when it must time out to stop clear of shallow "
+                                         "or unsurveyed water)" if timeout < t_out
+                                         else " (its timeout)"))
         else:
             why = (f"the {u.depth:g} m isobath ({u.going or 'either way'}) is not met from "
-                   f"every possible position within the "
-                   f"{'capped ' if timeout < t_out else ''}timeout {timeout:.1f} s")
+                   f"every possible position within "
+                   f"{timeout:.1f} s" + (" (by when it must time out to stop clear of shallow "
+                                         "or unsurveyed water)" if timeout < t_out
+                                         else " (its timeout)"))
         problems.append(_problem("isobath_not_reached", i, s, at, why))
         duration = None
     else:

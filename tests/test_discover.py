@@ -333,21 +333,9 @@ def test_discover_writes_a_mission_that_checks_plans_and_validates(survey_file, 
 def test_the_discovered_mission_flies_and_its_cycles_settle(discovered):
     """Every cycle, entered by the transitions discovery found, settles lap over lap."""
     mission, doc = discovered
-    # The cycles' own flight, on the net as planned: the command line would also cap each
-    # leg's timeout by the proof in the world (petri/world.py), which with the default
-    # safety.errors (+/-10% speed over legs of 270 m toward a shore) stops these long legs
-    # before their isobath; that is the proof's business (tests/test_world.py), not discovery's.
-    from bathymetry import Bathymetry
-    from gozone_runtime.simulate import SimOptions, simulate
-    from petri.mission_net import build_mission_net
-    from reasoning import Reasoner, load_mission
-    m = load_mission(str(mission))
-    with Reasoner(m) as r:
-        plan = r.query("survey all 6 times")
-    z = m.zones[plan.start]
-    report = simulate(build_mission_net(plan, m), (z.east, z.north), Bathymetry.load(m.bathymetry),
-                      SimOptions())
-    rep = json.loads(json.dumps(report.to_dict()))
+    code, out, err = _gozone("simulate", mission, "survey all 6 times", "--json")
+    assert code == 0, err
+    rep = json.loads(out)
     assert rep["status"] == "done"
     assert rep["laps"] == {c["id"]: 6 for c in doc["cycles"]}
     for c in doc["cycles"]:

@@ -283,13 +283,11 @@ def test_a_vehicle_that_reaches_land_ends_grounded(tmp_path):
     assert any(e["kind"] == "grounded" for e in report.events)
     d = report.to_dict()
     assert d["status"] == "grounded" and d["grounded"] == g and d["cause"] == "land"
-    # From the command line the proof in the world caps the leg's timeout before the beach
-    # (petri/world.py): the capped net can never reach done, and simulate refuses to fly it.
     p = subprocess.run([sys.executable, "-m", "cli", "simulate", str(path),
                         "loop t 1 time"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 1, p.stderr
-    assert p.stdout.startswith("refusing to run a mission net with defects")
-    assert "no run of the net reaches done" in p.stdout and p.stderr == ""
+    assert p.stdout.startswith("grounded after") and "cause: land" in p.stdout
+    assert "grounded at (60." in p.stdout and p.stderr == ""
 
 
 def test_the_safety_block_stops_the_vehicle_before_land(tmp_path):

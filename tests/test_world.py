@@ -139,7 +139,8 @@ def test_an_isobath_below_min_depth_is_never_safe():
     w = prove_world(plan, LAKE, zones=zones, assumptions=Assumptions(**ERRORS))
     kinds = {p["kind"] for p in w.problems}
     assert {"isobath_not_reached", "shallow_reachable"} <= kinds
-    assert w.steps[0].capped
+    # where the proof fails the step keeps its own timeout (validate says it is unsafe)
+    assert not w.steps[0].capped and w.steps[0].timeout == 180.0
 
 
 def test_timeouts_without_a_bathymetry_are_the_nets():
