@@ -242,7 +242,10 @@ def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
         Give up after this much simulated time; default: every step at its timeout.
     log_path : path, optional
         Write a CSV row per observation: t, east, north, heading, depth, commanded heading,
-        step, and for the Folaga model the thrust and turn commands (empty for kinematic).
+        step, and for the Folaga model the thrust and turn commands (empty for kinematic);
+        for the Folaga model the commands go in rows of their own, one per step of the
+        vehicle (``t``, ``step``, ``thrust``, ``turn`` only), so that ``gozone identify``
+        sees every change (without a clock fault or a resume).
     pace : float, optional
         Simulated seconds per wall-clock second (default: as fast as it goes).
     telemetry : gozone_runtime.telemetry.Telemetry, optional
@@ -301,6 +304,10 @@ def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
                          meta={"simulation": sim_meta(options, bathymetry)},
                          monotonic=lambda: vehicle.t)
     seen = [len(sup.fired)]
+    trace = None
+    if (log_path is not None and hasattr(vehicle, "command_trace") and not resume
+            and not any(f.kind == "clock" for f in options.faults)):
+        trace = vehicle.command_trace = []      # a clock fault would stamp them apart
     if telemetry is not None:
         telemetry.clock = lambda: vehicle.t  # the log's timeline: true simulated time
         telemetry.attach(sup)
@@ -317,9 +324,19 @@ def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
         if telemetry is not None:
             telemetry.observe(obs, cmd, sup, (obs.east, obs.north))
         if log_path is not None:
-            rows.append((obs.t, obs.east, obs.north, obs.heading, obs.depth, cmd.heading,
-                         sup.step_number, getattr(vehicle, "thrust", None),
-                         getattr(vehicle, "turn_command", None)))
+            if trace is not None:
+                # the commands of every step (the PD law changes them each 0.1 s, between
+                # two observations), in rows of their own, stamped like the compass reading
+                # of the observation (taken at the step's start: both one step late, alike)
+                for t, u0, u1 in trace:
+                    rows.append((t, None, None, None, None, None, sup.step_number, u0, u1))
+                trace.clear()
+                rows.append((obs.t, obs.east, obs.north, obs.heading, obs.depth, cmd.heading,
+                             sup.step_number, None, None))
+            else:
+                rows.append((obs.t, obs.east, obs.north, obs.heading, obs.depth, cmd.heading,
+                             sup.step_number, getattr(vehicle, "thrust", None),
+                             getattr(vehicle, "turn_command", None)))
 
     # After an abort the vehicle flies on (thrust 0, the current, the ascent) until at rest:
     # that drift is checked for grounding and shown in the log and the plot.

@@ -174,8 +174,11 @@ def test_a_simulator_log_gives_the_yaw_terms(tmp_path, capsys):
     fit = identify(read_csv_log(log))
     # the PD law turns at varying command: the yaw terms show; the thrust never changes
     assert fit.yaw.values is not None
-    assert fit.params.p5 == pytest.approx(FOLAGA_PARAMS.p5, rel=0.05)
-    assert fit.params.p6 == pytest.approx(FOLAGA_PARAMS.p6, rel=0.05)
+    # the log has the commands of every step (the PD law's, each 0.1 s) and the simulator
+    # integrates as the fit does: no model error left (it was 1 to 3 % with the commands
+    # sampled at the supervisor's 0.2 s and semi-implicit Euler steps)
+    assert fit.params.p5 == pytest.approx(FOLAGA_PARAMS.p5, rel=0.005)
+    assert fit.params.p6 == pytest.approx(FOLAGA_PARAMS.p6, rel=0.005)
     assert fit.surge.values is None and "never changes" in fit.surge.reason
     assert (fit.params.p1, fit.params.p2) == (FOLAGA_PARAMS.p1, FOLAGA_PARAMS.p2)
 

@@ -514,6 +514,9 @@ class FolagaSim(SimVehicle):
         self._compass_seq = 1
         self.ekf.reset()                # the filter starts from this vehicle's first reading
         self.ekf.correct(self._compass)
+        #: When a list: ``(t, u0, u1)`` appended at every step, the commands integrated over
+        #: the step that ends at ``t`` (what ``gozone simulate --log`` writes for identify).
+        self.command_trace: Optional[list] = None
 
     def __repr__(self) -> str:
         return (f"FolagaSim(t={self._t:g} s, east={self._x:.1f} m, north={self._y:.1f} m, "
@@ -580,6 +583,8 @@ class FolagaSim(SimVehicle):
         self._ctrl_count = c
         dt = self._dt
         u0, u1 = self._u0, self._u1
+        if self.command_trace is not None:
+            self.command_trace.append(((self._k + 1) * dt, u0, u1))
         # as FolagaModel.step: the identifier's RK4 step per axis, the run along mid-step
         run, self._v = axis_step(self._p1 * u0 * u0, self._p2, self._v, dt)
         turn, self._r = axis_step(self._p5 * u1 * abs(u1), self._p6, self._r, dt)
