@@ -71,6 +71,7 @@ def main(argv=None) -> int:
                     help="write the table to this page's bench:world section ('' : nowhere)")
     args = ap.parse_args(argv)
     repeat = 1 if args.quick else 3
+    load0 = os.getloadavg()[0]
     rows = []
     total = 0.0
     for path, query in DEMOS:
@@ -105,7 +106,10 @@ def main(argv=None) -> int:
               f"{repeat}, the bathymetry loaded before the clock starts; default "
               "`safety.errors` (heading +/-3 deg, speed +/-10%, current 0.05 m/s, depth "
               "+/-0.1 m, start 5 m). A proof stops at the first step no vehicle can end "
-              "(steps proved < plan steps)."]
+              "(steps proved < plan steps). On the 4 m grid the one-cell rounding is too "
+              "coarse for the lake's 16 m band between isobaths. Load average "
+              f"{load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end on "
+              f"{os.cpu_count()} cores (other work slows every row)."]
     text = "\n".join(lines)
     print(text)
     if args.out:
