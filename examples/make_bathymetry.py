@@ -47,6 +47,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 SEED = 20240611
 NOISE = 0.02  # metres, half-width of the uniform echosounder noise
+LAND = 0.6  # metres: how far above the water the shores rise at the survey's edges
 
 
 # ---------------------------------------------------------------------------------------------
@@ -144,17 +145,19 @@ _TY_G = _ty_east()
 _TY_H = _ty_north()
 
 
-def ty_colo_depth(e, n):
-    """Depth (m) of the synthetic Ty Colo lake at (east, north), before survey noise."""
+def ty_colo_depth(e, n, land=None):
+    """Depth (m) of the synthetic Ty Colo lake at (east, north), before survey noise; land is
+    negative (``land``: how high the shores rise, default :data:`LAND`)."""
+    land = LAND if land is None else land
     e, n = np.asarray(e, dtype=float), np.asarray(n, dtype=float)
     d = 1.0 + _TY_G(e) + _TY_H(n)
     d = d + bump(e, n, 40.0, 82.0, 14.0, -0.55)    # a rock north of the big L's west leg
     d = d + bump(e, n, 118.0, -8.0, 14.0, 0.35)    # a hollow south-east of the cycles
     d = d + bump(e, n, -22.0, 95.0, 16.0, -0.25)   # a spit off the western shore
-    # western and southern shores: the bottom comes up to the shoreline, just beyond the
-    # survey's last soundings at about 0.2 m
+    # western and southern shores: the bottom comes up to the shoreline, about 10 m inside
+    # the survey's western and southern edges, and land rises beyond it (depth < 0)
     shore = smoothstep((e + 42.0) / 38.0) * smoothstep((n + 42.0) / 36.0)
-    return 0.12 + (d - 0.12) * shore
+    return 0.12 + (d - 0.12) * shore - land * (1.0 - shore) ** 4
 
 
 def ty_colo_points(rng):
@@ -173,8 +176,8 @@ def ty_colo_points(rng):
     inside = (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
     xy = xy[inside]
     z = ty_colo_depth(xy[:, 0], xy[:, 1])
-    keep = z >= 0.2  # the boat stays off the shallows
-    return xy[keep], z[keep]
+    boat = _boat(z, xy, ty_colo_depth)
+    return xy[boat], z[boat], xy[~boat], z[~boat]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -213,8 +216,10 @@ _BAY_A = _bay_a()
 _BAY_B = _bay_b(1.0 - float(_BAY_A(220.0)))
 
 
-def bay_depth(e, n):
-    """Depth (m) of the synthetic bay at (east, north), before survey noise."""
+def bay_depth(e, n, land=None):
+    """Depth (m) of the synthetic bay at (east, north), before survey noise; land is negative
+    (``land``: how high the shores rise, default :data:`LAND`)."""
+    land = LAND if land is None else land
     e, n = np.asarray(e, dtype=float), np.asarray(n, dtype=float)
     d = _BAY_A(e) + _BAY_B(n)
     d = d + bump(e, n, 92.0, 195.0, 20.0, -1.1)    # a shoal between the sw/s and w/c cycles
@@ -228,7 +233,7 @@ def bay_depth(e, n):
     south = -22.0 + 50.0 * smoothstep((e - 330.0) / 90.0)
     shore = (smoothstep((n - south) / 18.0) * smoothstep((e + 115.0) / 40.0)
              * smoothstep((470.0 - e) / 40.0))
-    return np.maximum(0.12 + (d - 0.12) * shore, 0.0)  # dry land in the south-west corner
+    return np.maximum(0.12 + (d - 0.12) * shore - land * (1.0 - shore) ** 4, -land)
 
 
 def bay_points(rng):
@@ -243,8 +248,8 @@ def bay_points(rng):
     inside = (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
     xy = xy[inside]
     z = bay_depth(xy[:, 0], xy[:, 1])
-    keep = z >= 0.2
-    return xy[keep], z[keep]
+    boat = _boat(z, xy, bay_depth)
+    return xy[boat], z[boat], xy[~boat], z[~boat]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -258,7 +263,9 @@ HEADERS = {
 # lon -4.6233), water depth in metres, positive down. {count} soundings on survey lines
 # running north-east, 8 m apart, one every 1.5 m; depth noise within +/-2 cm.
 # The survey covers the south-western part of the lake: shores to the west and south (the
-# last soundings at about 0.2 m), the bottom deepening to about 3 m towards the north-east,
+# boat's last soundings at about 0.2 m, then the shore walked with a GPS: land as negative
+# depths, up to 0.6 m above the water at the survey's edges), the bottom deepening to
+# about 3 m towards the north-east,
 # with drop-offs at the isobaths the cycles use (1.0 m at a1, 1.2 m at a2, 1.5 m at c1,
 # 2.0 m at c2), a rock north of the big L, a hollow south-east of it, a spit in the west.
 """,
@@ -268,7 +275,8 @@ HEADERS = {
 # Columns: east north depth -- metres east and north of the mission origin (lat 48.3580,
 # lon -4.5640), water depth in metres, positive down. {count} soundings on east-west survey
 # lines 18 m apart, with infill lines between them over the cycles and an inshore line
-# along the southern shore, one every 5 m; depth noise within +/-2 cm.
+# along the southern shore, one every 5 m; depth noise within +/-2 cm. The shores were
+# walked with a GPS: land as negative depths, up to 0.6 m above the water.
 # Shores to the south (the dock at (220, 0) in 1 m of water, the quay at (420, 40)), west
 # and east; the bay deepens northwards in terraces, with drop-offs on the west and north
 # sides of the nine cycles where their isobaths are, shoals, hollows and a north-eastern bank.
@@ -276,11 +284,23 @@ HEADERS = {
 }
 
 
+def _boat(z, xy, depth):
+    """The soundings the survey boat took: where the water is 0.2 m deep or more once the
+    shore's land is left out (the boat's track of the first files, kept so that their
+    soundings and their noise stay as they were); the others were surveyed on foot."""
+    return depth(xy[:, 0], xy[:, 1], land=0.0) >= 0.2
+
+
 def make(name, rng, out_dir=HERE):
     """Write ``{name}_bathy.xyz`` into ``out_dir``; returns its path."""
-    xy, z = (ty_colo_points if name == "ty_colo" else bay_points)(rng)
+    xy, z, xy_shore, z_shore = (ty_colo_points if name == "ty_colo" else bay_points)(rng)
     z = z + rng.uniform(-NOISE, NOISE, z.size)
     z = np.maximum(z, 0.0)
+    # the shores, walked with a GPS: heights of the land as negative depths, drying ground
+    # at 0; their own generator, so the boat's soundings are those of the first files
+    walk = np.random.default_rng([SEED, len(name)])
+    z_shore = np.round(z_shore + walk.uniform(-NOISE, NOISE, z_shore.size), 3)
+    xy, z = np.concatenate([xy, xy_shore]), np.concatenate([z, z_shore])
     path = os.path.join(out_dir, f"{name}_bathy.xyz")
     with open(path, "w", encoding="ascii", newline="\n") as f:
         f.write(HEADERS[name].format(seed=SEED, count=len(z)))

@@ -521,7 +521,10 @@ def test_bundled_files_load(bundled):
     for zone, (e, n) in mission["zones"].items():
         assert x0 <= e <= x1 and y0 <= n <= y1, zone
         assert bathy.depth(e, n) > 0.0, zone  # known water: inside the survey's hull
-    assert np.nanmin(bathy.depths) >= 0.0
+    # the shores are surveyed too: land as negative depths, kept as land, no deeper than the
+    # 0.6 m the shores rise to (examples/make_bathymetry.py)
+    assert -0.62 <= np.nanmin(bathy.depths) < 0.0
+    assert 0.02 < np.nanmean(np.asarray(bathy.depths) <= 0.0) < 0.2
 
 
 def test_bundled_files_close_the_cycles(bundled):

@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from gozone_runtime import Observation, Supervisor
@@ -479,3 +480,24 @@ def test_half_the_readings_spikes_fire_no_arrival_off_its_isobath(name, query):
                 assert -0.05 <= beyond <= 0.25, (seed, a, until, truth)
                 checked += 1
     assert checked >= 4 * 4
+
+
+@pytest.mark.parametrize("name, edge", [("ty_colo", "west"), ("ty_colo", "south"),
+                                        ("bay", "south")])
+def test_the_bundled_bathymetries_hold_their_shores_as_land(name, edge):
+    """Land (depth <= 0) along the survey's edge on the shore's side, water where the cycles
+    are, and a blind vehicle driven ashore grounds there: "never grounded" means something."""
+    bathy = Bathymetry.load(ROOT / "examples" / f"{name}_bathy.xyz")
+    depths = np.asarray(bathy.depths, dtype=float)
+    assert np.nanmean(depths <= 0.0) > 0.02
+    x0, y0 = float(np.min(bathy.x)), float(np.min(bathy.y))
+    if name == "ty_colo" and edge == "west":
+        ashore = [bathy.depth(x0 + 1.0, n) for n in range(0, 81, 10)]
+        afloat = [bathy.depth(1.0, n) for n in range(0, 81, 10)]
+    elif name == "ty_colo":
+        ashore = [bathy.depth(e, y0 + 1.0) for e in range(0, 97, 12)]
+        afloat = [bathy.depth(e, 1.0) for e in range(0, 97, 12)]
+    else:
+        ashore = [bathy.depth(e, -22.0) for e in range(-60, 201, 20)]  # the beach, 22 m south
+        afloat = [bathy.depth(e, 20.0) for e in range(-60, 201, 20)]
+    assert max(ashore) <= 0.0 and min(afloat) > 0.2, (ashore, afloat)
