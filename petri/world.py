@@ -45,7 +45,10 @@ beyond ``D`` (:mod:`gozone_runtime.detector`); with readings within ``depth`` of
   fire, is the set's part where a reading beyond ``D`` is possible.
 
 A timed step (``elapsed``) ends in its window ``[T, T + CONTROL_PERIOD]`` (the supervisor acts
-at its next observation); ``elapsed_as`` in the window its measured step's proof gave.
+at its next observation). ``elapsed_as`` is tied to its measured step's first run (the
+supervisor measures it once): that run's end set is split by when a vehicle may fire there
+(:func:`_measured_tracks`), each part carried to the first copy with its own durations, and
+the copy flies each part for its own; later copies get the whole window, from anywhere.
 
 Assumptions beyond ``safety.errors`` are named constants, reported with the proof: the
 echosounder pings at least every :data:`PING_PERIOD`, the supervisor acts within
@@ -104,6 +107,10 @@ _PAD = 24  # cells of unknown ground around the grid, so that leaving it is seen
 _ARC = 8  # chords per arc of a velocity polygon
 _DISC = 16  # sides of the polygon circumscribing a disc
 _MAX_SAMPLES = 400  # time windows of one step
+#: pieces a side of a measured step's start set, each marched alone for its copies' tracks
+PIECES = 1
+#: s: the firing windows of a measured step (its copies' tracks)
+MEASURE_DT = 0.5
 
 
 @dataclass(frozen=True)
@@ -564,7 +571,7 @@ def default_timeouts(plan: Plan, timeout_factor: float = 3.0) -> list:
 
 def prove_world(plan: Plan, bathy, *, zones: dict, assumptions: Optional[Assumptions] = None,
                 mission: Optional[Mission] = None, name: Optional[str] = None,
-                max_cells: int = MAX_CELLS) -> WorldProof:
+                max_cells: int = MAX_CELLS, coupled: bool = True) -> WorldProof:
     """Prove ``plan`` on the bathymetry ``bathy`` (see the module's docstring).
 
     Parameters
@@ -579,6 +586,12 @@ def prove_world(plan: Plan, bathy, *, zones: dict, assumptions: Optional[Assumpt
         Gives the assumptions and the timeout factor.
     name : str, optional
         The bathymetry's name in the report (default: its file's base name).
+    max_cells : int
+        A finer grid is proved on blocks of cells.
+    coupled : bool
+        Tie an ``elapsed_as`` step to its measured step (the default): a vehicle flies it for
+        as long as its own measured step took, the measured step's end set being split by its
+        duration. False gives every vehicle any duration the measured step may take (looser).
 
     Returns
     -------
@@ -600,13 +613,28 @@ def prove_world(plan: Plan, bathy, *, zones: dict, assumptions: Optional[Assumpt
     start = raster.disc(sx, sy, a.start_radius)
     timeouts = default_timeouts(plan, factor)
     first_window: dict = {}  # (from, to) -> the first run's duration window
+    # (from, to) -> [(cells, (earliest, latest))]: from the first run of a measured isobath
+    # step to the first elapsed_as step that copies it, where a vehicle may be, by how long
+    # that run took (the supervisor measures once: later copies get the whole window)
+    tracks: dict = {}
     out: list = []
     previous: Optional[float] = None
     for i, (s, t_out) in enumerate(zip(plan.steps, timeouts), 1):
-        sw = _prove_step(i, s, t_out, start, previous, a, raster, shallow, unknown,
-                         first_window)
-        out.append(sw)
         key = (s.source, s.target)
+        copied = any(isinstance(q.until, ElapsedAs) and q.until.source == key
+                     for q in plan.steps[i:])
+        bins = [] if (coupled and copied and key not in first_window
+                      and isinstance(s.until, Crosses)) else None
+        mine = tracks.pop(s.until.source, None) if isinstance(s.until, ElapsedAs) else None
+        sw = _prove_step(i, s, t_out, start, previous, a, raster, shallow, unknown,
+                         first_window, bins, mine)
+        out.append(sw)
+        for k, track in list(tracks.items()):
+            carried = [(_carry(i, s, c, previous, a, raster, sw.timeout, t_out, first_window)
+                        & sw.end, w) for c, w in track]
+            tracks[k] = [(c, w) for c, w in carried if c.any()]
+        if bins and sw.duration is not None and not sw.problems:
+            tracks[key] = _measured_tracks(i, s, start, previous, a, raster, sw, t_out)
         if key not in first_window and sw.duration is not None:
             first_window[key] = sw.duration
         start = sw.end
@@ -650,8 +678,80 @@ def _problem(kind, step: int, s: PlanStep, at: Optional[list], detail: str) -> d
             "message": f"step {step} ({s.source} -> {s.target}): {kind}: {detail}{where}"}
 
 
+def _dt(raster: _Raster, a: Assumptions, t_out: float) -> float:
+    """s: the time step of a step's sums and bisections."""
+    return max(2.0 * min(raster.cell) / a.ground_speed, t_out / _MAX_SAMPLES, 0.05)
+
+
+def _timed_window(u, s: PlanStep, a: Assumptions, first_window: dict) -> tuple:
+    """(earliest, latest) s a timed step (``elapsed`` or ``elapsed_as``) may last."""
+    if isinstance(u, Elapsed):
+        return (u.seconds, u.seconds + a.control_period)
+    if u.source in first_window:
+        lo, hi = first_window[u.source]
+        return (lo, hi + a.control_period)
+    d = u.default if u.default is not None else s.cost
+    return (d, d + a.control_period)
+
+
+def _tracks(bins: list, a: Assumptions, groups: int = 16) -> list:
+    """A measured step's firing windows in at most ``groups`` runs of consecutive windows:
+    ``[(cells, (earliest, latest))]``, a vehicle that ended in ``cells`` having taken between
+    ``earliest`` and ``latest`` seconds."""
+    n = len(bins)
+    out = []
+    for g in range(min(groups, n)):
+        part = bins[g * n // min(groups, n):(g + 1) * n // min(groups, n)]
+        cells = np.zeros_like(part[0][2])
+        for _, _, hit in part:
+            cells |= hit
+        out.append((cells, (part[0][0], part[-1][1] + a.control_period)))
+    return out
+
+
+def _measured_tracks(i, s: PlanStep, start, previous, a: Assumptions, raster: _Raster,
+                     sw: StepWorld, t_out, split: int = PIECES) -> list:
+    """The tracks of a measured isobath step: its start set cut into ``split`` x ``split``
+    pieces, each marched alone and its firing windows grouped (:func:`_tracks`). A vehicle
+    starts in one piece and ends in one of its tracks: where it ends and how long it took are
+    tied through where it started (the isobath alone leaves the end weakly tied to the time)."""
+    rows = np.flatnonzero(start.any(axis=1))
+    cols = np.flatnonzero(start.any(axis=0))
+    motion = _Motion(a, previous, s.heading)
+    dt = MEASURE_DT
+    out = []
+    rcuts = np.linspace(rows[0], rows[-1] + 1, split + 1).round().astype(int)
+    ccuts = np.linspace(cols[0], cols[-1] + 1, split + 1).round().astype(int)
+    for r0, r1 in zip(rcuts[:-1], rcuts[1:]):
+        for c0, c1 in zip(ccuts[:-1], ccuts[1:]):
+            piece = np.zeros_like(start)
+            piece[r0:r1, c0:c1] = start[r0:r1, c0:c1]
+            if not piece.any():
+                continue
+            bins: list = []
+            _crossing(i, s, s.until, piece, motion, a, raster, sw.timeout, t_out, dt, [], bins)
+            out += [(c & sw.end, w) for c, w in _tracks(bins, a) if (c & sw.end).any()]
+    return out
+
+
+def _carry(i, s: PlanStep, cells, previous, a: Assumptions, raster: _Raster, timeout, t_out,
+           first_window) -> np.ndarray:
+    """Where a vehicle starting step ``s`` in ``cells`` may end it (a track of an
+    ``elapsed_as`` coupling carried through the steps between its measured step and its copy)."""
+    motion = _Motion(a, previous, s.heading)
+    if isinstance(s.until, Crosses):
+        _, _, end, _ = _crossing(i, s, s.until, cells, motion, a, raster, timeout, t_out,
+                                 2 * _dt(raster, a, t_out), [])
+        return end
+    out = np.zeros(raster.shape, dtype=bool)
+    for piece in motion.window(*_timed_window(s.until, s, a, first_window)):
+        out |= raster.dilate(cells, piece)
+    return out
+
+
 def _prove_step(i, s: PlanStep, t_out, start, previous, a: Assumptions, raster: _Raster,
-                shallow, unknown, first_window) -> StepWorld:
+                shallow, unknown, first_window, bins: Optional[list] = None,
+                tracks: Optional[list] = None) -> StepWorld:
     motion = _Motion(a, previous, s.heading)
     # After an abort the vehicle coasts along its heading (any heading the step may hold)
     # and drifts with the current: the cells from which that may reach shallow (or unknown)
@@ -661,14 +761,15 @@ def _prove_step(i, s: PlanStep, t_out, start, previous, a: Assumptions, raster: 
     near_unknown = raster.dilate(unknown, stop)
     danger = near_shallow | near_unknown
     u = s.until
-    dt = max(2.0 * min(raster.cell) / a.ground_speed, t_out / _MAX_SAMPLES, 0.05)
+    dt = _dt(raster, a, t_out)
     sw = StepWorld(i, s.source, s.target, t_out, False, None, uncapped=t_out)
     problems: list = []
 
-    def swept(t0, t1):
+    def swept(t0, t1, cells=None):
+        cells = start if cells is None else cells
         out = np.zeros(raster.shape, dtype=bool)
         for piece in motion.window(t0, t1):
-            out |= raster.dilate(start, piece)
+            out |= raster.dilate(cells, piece)
         return out
 
     # The cap, whatever the sounder says: the last time t at which no position of the whole
@@ -692,7 +793,8 @@ def _prove_step(i, s: PlanStep, t_out, start, previous, a: Assumptions, raster: 
         # windows of four cells of travel: each sum is exact whatever its length, the
         # window only sets how finely the end of the step is timed
         occupied, _, end, sw.duration = _crossing(i, s, u, start, motion, a, raster,
-                                                        sw.timeout, t_out, 2 * dt, problems)
+                                                        sw.timeout, t_out, 2 * dt, problems,
+                                                        bins)
         if sw.capped and sw.duration is None:
             # the step may not end before its cap: what the course meets there (the course
             # ignoring the sounder, the vehicles that have not fired being on it)
@@ -713,16 +815,24 @@ def _prove_step(i, s: PlanStep, t_out, start, previous, a: Assumptions, raster: 
                     f"{a.stop_distance:.1f} m (its stopping distance) of unsurveyed ground after "
                     f"{sw.timeout + a.control_period:.1f} s"))
     else:
-        if isinstance(u, Elapsed):
-            window = (u.seconds, u.seconds + a.control_period)
-        elif u.source in first_window:
-            lo, hi = first_window[u.source]
-            window = (lo, hi + a.control_period)
+        window = _timed_window(u, s, a, first_window)
+        if tracks:
+            # elapsed_as tied to its measured leg: a vehicle that ended it in a track's cells
+            # flies this step for that track's time, not for any time the measured leg may take
+            wins = [(lo, hi + a.control_period) for _, (lo, hi) in tracks]
+            window = (min(w[0] for w in wins), max(w[1] for w in wins))
+            occupied = np.zeros(raster.shape, dtype=bool)
+            end = np.zeros(raster.shape, dtype=bool)
+            for (cells, _), w in zip(tracks, wins):
+                occupied |= swept(0.0, min(w[1], t_out), cells)
+                end |= swept(*w, cells)
+            if sw.timeout < window[1] <= t_out and not (occupied & danger).any():
+                # the cap assumed the longest measured time from anywhere; each vehicle flies
+                # its own and stops clear of the danger: a timeout at the latest end holds
+                sw.timeout, sw.capped = window[1], window[1] < t_out
         else:
-            d = u.default if u.default is not None else s.cost
-            window = (d, d + a.control_period)
-        occupied = swept(0.0, min(window[1], t_out))
-        end = swept(*window)
+            occupied = swept(0.0, min(window[1], t_out))
+            end = swept(*window)
         sw.duration = window
         if sw.timeout < window[1]:
             bad = occupied & near_shallow
@@ -757,7 +867,7 @@ def _prove_step(i, s: PlanStep, t_out, start, previous, a: Assumptions, raster: 
 
 
 def _crossing(i, s, u: Crosses, start, motion: _Motion, a: Assumptions, raster: _Raster,
-              timeout, t_out, dt, problems):
+              timeout, t_out, dt, problems, bins: Optional[list] = None):
     """March an isobath step: (occupied until the timeout, the honest course without the cap
     when it differs, the end set, the duration window or None).
 
@@ -767,7 +877,10 @@ def _crossing(i, s, u: Crosses, start, motion: _Motion, a: Assumptions, raster: 
     beyond the isobath is possible and certainly have once they have been beyond it for as
     long. Each set is two over-approximations intersected: the sum from the start set (tight,
     but blind to history) and the set marched window by window with the fired (or armed) cells
-    taken out for good (loose alone, its rounding growing each window)."""
+    taken out for good (loose alone, its rounding growing each window).
+
+    ``bins``, when given, receives ``(t0, t1, cells)`` for each window in which a vehicle may
+    fire: a vehicle whose step lasts ``[t0, t1 + control_period]`` ends in ``cells``."""
     occupied = np.zeros(raster.shape, dtype=bool)
     end = np.zeros(raster.shape, dtype=bool)
     empty = np.zeros(raster.shape, dtype=bool)
@@ -833,6 +946,8 @@ def _crossing(i, s, u: Crosses, start, motion: _Motion, a: Assumptions, raster: 
             if hit.any():
                 t_first = t if t_first is None else t_first
                 end |= hit
+                if bins is not None:
+                    bins.append((t, t1, hit))
         if waiting.any():
             # A vehicle still unarmed at t1 >= confirm_time has been off the near side at some
             # moment of the last confirm_time (else it armed): then it was in one of the

@@ -194,8 +194,10 @@ class PointFleet:
     def wander(self, x):
         return np.clip(x + self.rng.normal(0, 0.15, x.shape), -1, 1)
 
-    def fly_step(self, until, heading, depth, t_limit, record):
-        """Fly one step for every vehicle; record(e, n) at each tick; the step's durations."""
+    def fly_step(self, until, heading, depth, t_limit, record, measured=None):
+        """Fly one step for every vehicle; record(e, n) at each tick; the step's durations.
+        An ``elapsed_as`` step lasts ``measured``: each vehicle's own first run of the step it
+        copies."""
         a, n = self.a, self.n
         ended = np.zeros(n, dtype=bool)
         fire_at = np.full(n, np.inf)
@@ -242,7 +244,8 @@ class PointFleet:
                 count = np.where(cross, np.where(beyond, count + 1, 0), count)
                 fire_at = np.where(cross & (count >= a.confirm), t + delay, fire_at)
             else:
-                fire_at = np.where(np.isinf(fire_at), until["elapsed"] + delay, fire_at)
+                due = measured if "elapsed_as" in until else until["elapsed"]
+                fire_at = np.where(np.isinf(fire_at), due + delay, fire_at)
             done = run & (t >= fire_at)
             durations = np.where(done, t, durations)
             ended |= done
@@ -265,6 +268,58 @@ def test_point_vehicles_stay_inside_the_set(two_laps):
         until = s.to_dict()["until"]
         fleet.fly_step(until, s.heading, LAKE.depth_many, timeouts[k], record)
         assert not outside, f"step {k + 1}: a vehicle at {outside[0]} is outside the set"
+
+
+# An L-like lap with a copied duration: East to the 3.5 m isobath (measured), North 30 s, West
+# for as long as the East leg took, South 30 s.
+COPY_LAP = [("a", "b", 90.0, {"crosses": 3.5, "going": "deeper"}, 40.0),
+            ("b", "c", 0.0, {"elapsed": 30.0}, 30.0),
+            ("c", "d", 270.0, {"elapsed_as": ["a", "b"]}, 40.0),
+            ("d", "a", 180.0, {"elapsed": 30.0}, 30.0)]
+
+
+@pytest.fixture(scope="module")
+def copied():
+    plan = plan_of("a", COPY_LAP)
+    a = Assumptions(**ERRORS)
+    return (plan, prove_world(plan, LAKE, zones=ZONES, assumptions=a),
+            prove_world(plan, LAKE, zones=ZONES, assumptions=a, coupled=False))
+
+
+def test_an_elapsed_as_step_is_tied_to_its_measured_step(copied):
+    """Each vehicle flies the copy for its own measured time: the coupled set is within the
+    loose one (any measured time from anywhere) at every step, and smaller from the copy on."""
+    plan, tied, loose = copied
+    assert tied.status == loose.status == "safe", (tied.text(), loose.text())
+    for k, (s, t) in enumerate(zip(tied.steps, loose.steps)):
+        assert not (s.cells & ~t.cells).any(), f"step {k + 1} grew"
+    assert tied.steps[2].cells.sum() < 0.95 * loose.steps[2].cells.sum()
+    (lo, hi), (lo_l, hi_l) = tied.steps[2].duration, loose.steps[2].duration
+    assert lo_l <= lo < hi <= hi_l
+
+
+def test_point_vehicles_stay_inside_the_coupled_set(copied):
+    """A thousand vehicles, each flying the copy for as long as its own East leg took."""
+    plan, world, _ = copied
+    rng = np.random.default_rng(15)
+    fleet = PointFleet(1000, world.assumptions, ZONES["a"], plan.steps[0].heading, rng)
+    first: dict = {}
+    for k, s in enumerate(plan.steps):
+        outside = []
+
+        def record(e, n):
+            inside = world.contains(k, e, n)
+            if not inside.all():
+                outside.append((e[~inside][0], n[~inside][0]))
+        until = s.to_dict()["until"]
+        measured = first.get(tuple(until["elapsed_as"])) if "elapsed_as" in until else None
+        took = fleet.fly_step(until, s.heading, LAKE.depth_many, world.steps[k].timeout, record,
+                              measured)
+        first.setdefault((s.source, s.target), took)
+        assert not outside, f"step {k + 1}: a vehicle at {outside[0]} is outside the set"
+    # the fleet spans the measured window: the coupling was exercised, not dodged
+    east = first[("a", "b")]
+    assert east.max() - east.min() > 5.0
 
 
 def test_simulated_vehicles_stay_inside_the_set(two_laps):
