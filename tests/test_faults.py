@@ -37,6 +37,7 @@ import pytest
 
 from gozone_runtime.simulate import SimOptions, simulate
 from petri.mission_net import build_mission_net
+from petri.world import mission_world, plan_timeouts
 from reasoning import Reasoner, load_mission
 from bathymetry import Bathymetry
 from vehicles.faults import Fault, FaultError, parse_fault
@@ -128,8 +129,11 @@ def mission_setup(name: str):
     mission = load_mission(path)
     with Reasoner(mission) as r:
         plan = r.query(query)
-    net = build_mission_net(plan, mission)
     bathy = Bathymetry.load(mission.bathymetry)
+    # as gozone simulate flies it: every step's timeout capped where the world proof shortens
+    # it (DESIGN 5, 6)
+    plan = plan_timeouts(plan, mission, mission_world(mission, plan, bathy))
+    net = build_mission_net(plan, mission)
     z = mission.zones[plan.start]
     clean = simulate(net, (z.east, z.north), bathy, SimOptions(seed=SEED))
     assert clean.status == "done", (name, clean.status, clean.cause)
@@ -274,9 +278,13 @@ def shoreward_windows(name: str) -> list:
             if s.to_dict()["until"].get("going") == "shallower"]
 
 
-def capped(name: str) -> bool:
-    """Whether the world proof capped a step's timeout by the bathymetry (DESIGN 5, 6)."""
-    return any(s.to_dict().get("capped") for s in mission_setup(name)[1].steps)
+def capped(name: str, step: int = None) -> bool:
+    """Whether the world proof capped the timeout of ``step`` (default: of every shoreward
+    step) by the bathymetry (DESIGN 5, 6)."""
+    steps = mission_setup(name)[1].steps
+    if step is not None:
+        return bool(steps[step - 1].capped)
+    return all(steps[w[0] - 1].capped for w in shoreward_windows(name))
 
 
 @pytest.mark.parametrize("name", list(MISSIONS))
@@ -301,11 +309,13 @@ def test_a_lying_sensor_on_a_shoreward_leg_keeps_the_vehicle_off_the_shallows(na
         # (a vehicle that runs off the survey finds no bottom: echosounder_lost is honest)
         assert report.status in ("done", "aborted", "grounded"), report.status
         worst.append(((source, target), min_true_depth(bathy, report, since=at),
-                      report.status, report.cause))
+                      report.status, report.cause, capped(name, step)))
     assert worst
     shallow = [w for w in worst if w[1] < floor]
-    if shallow and fault.startswith("echosounder-bias") and not capped(name):
-        pytest.xfail(f"needs the world proof's capped timeouts: {shallow}")
+    if (shallow and fault.startswith("echosounder-bias")
+            and not any(w[-1] for w in shallow)):
+        pytest.xfail(f"needs the world proof's capped timeouts (these steps are not capped): "
+                     f"{shallow}")
     assert not shallow, (floor, shallow)
 
 
