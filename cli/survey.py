@@ -530,6 +530,8 @@ def _print(out, args, found, isobaths, written) -> None:
                  f"{c.capture_radius:>9.1f}  {c.perimeter:>11.0f}{lap}")
     if not timed:
         out.text("(at --speed 1 m/s a lap takes as many seconds as its perimeter has metres)")
+    out.text("(capture m: estimated in the ideal model, instant turns and exact headings; "
+             "gozone certify proves a guaranteed radius for stated errors, usually smaller)")
     for c in found["dropped"]:
         out.text(f"dropped {c.id}: no transition joins it to the others")
     for r in late:
@@ -627,8 +629,8 @@ def cmd_certify(args, out) -> int:
                 lo, hi = d["lap_factor"]
                 flips = " (negative: an error changes side each lap)" if hi < 0 else ""
                 out.text(f"  {r.id}: certified: lap factor in [{lo:.4g}, {hi:.4g}]{flips}, "
-                         f"capture radius {d['capture_radius']:.3g} m around the certified "
-                         f"bounces, contraction <= {d['contraction']:.3g} over "
+                         f"capture radius {d['capture_radius']:.3g} m (proved) around the "
+                         f"certified bounces, contraction <= {d['contraction']:.3g} over "
                          f"+/-{d['section_radius']:.3g} m of the isobath at {r.zone}")
                 if d["zone_offset"] is not None and d["zone_offset"] > 1e-3:
                     out.text(f"    the certified bounces are up to {d['zone_offset']:.3g} m "
