@@ -20,6 +20,7 @@ bench: setup
 	$(PY) bench/runtime.py
 	$(PY) bench/campaign.py
 	$(PY) bench/discover.py
+	$(PY) bench/gridding.py
 
 clean:
 	rm -rf out .pytest_cache .hypothesis
