@@ -75,7 +75,7 @@ from __future__ import annotations
 import math
 import os
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Optional
 
 import numpy as np
@@ -107,6 +107,7 @@ _PAD = 24  # cells of unknown ground around the grid, so that leaving it is seen
 _ARC = 8  # chords per arc of a velocity polygon
 _DISC = 16  # sides of the polygon circumscribing a disc
 _MAX_SAMPLES = 400  # time windows of one step
+_TURN_PIECE = 15.0  # deg: the pieces of a turn's arc, each with its time budget
 #: pieces a side of a measured step's start set, each marched alone for its copies' tracks
 PIECES = 1
 #: s: the firing windows of a measured step (its copies' tracks)
@@ -526,6 +527,49 @@ class _Motion:
             t = a.control_period
             t += turned / a.turn_rate
         self.turn_time = t
+        # The turn as a time budget (intersected with the phases above, both holding every
+        # path): the vehicle holds the old heading for at most a control period, then turns
+        # toward the new one at TURN_RATE or faster, so it spends at most d_j = (arc j) /
+        # TURN_RATE on each piece j of the arc, and the rest of the time on the new heading.
+        # Writing its displacement as tau k + sum_j s_j (v_j - k), 0 <= s_j <= d_j, the
+        # current (common to both) cancels out of v_j - k: Q(tau) lies in
+        # tau K (+) sum_j [0, min(d_j, tau)] (V_j (+) -K'), K' and V_j without the current.
+        self.slack: list = []  # (d_j, V_j (+) -K')
+        if turned > 0:
+            still = replace(a, current=0.0)
+            back = -_velocities(still, heading - eh, heading + eh)
+            n = max(1, int(math.ceil(turned / _TURN_PIECE)))
+            edges = np.linspace(0.0, turned, n + 1)
+            start = lo if sign > 0 else hi
+            for j, (e0, e1) in enumerate(zip(edges[:-1], edges[1:])):
+                h0, h1 = sorted((start + sign * e0, start + sign * e1))
+                d = (e1 - e0) / a.turn_rate + (a.control_period if j == 0 else 0.0)
+                self.slack.append((d, _sum(_velocities(still, h0 - eh, h1 + eh), back)))
+
+    def _tight(self, t0: float, t1: float) -> np.ndarray:
+        """The budgeted turn's convex set holding ``{Q(tau): t0 <= tau <= t1}``
+        (its slack grows with tau: taken at ``t1``)."""
+        out = _union(self.straight * t0, self.straight * t1)
+        zero = np.zeros((1, 2))
+        for d, slack in self.slack:
+            out = _sum(out, _union(zero, slack * min(d, t1)))
+        return out
+
+    def reach(self, raster: "_Raster", cells: np.ndarray, tau: float) -> np.ndarray:
+        """The cells a vehicle starting in ``cells`` may hold ``tau`` seconds in."""
+        out = raster.dilate(cells, self.at(tau))
+        if self.slack and out.any():
+            out &= raster.dilate(cells, self._tight(tau, tau))
+        return out
+
+    def sweep(self, raster: "_Raster", cells: np.ndarray, t0: float, t1: float) -> np.ndarray:
+        """The cells a vehicle starting in ``cells`` may hold between ``t0`` and ``t1``."""
+        out = np.zeros(raster.shape, dtype=bool)
+        for piece in self.window(t0, t1):
+            out |= raster.dilate(cells, piece)
+        if self.slack and out.any():
+            out &= raster.dilate(cells, self._tight(t0, t1))
+        return out
 
     def stopping(self, a: Assumptions) -> np.ndarray:
         """Where the vehicle may go after an abort, from where it is: coasting ``speed x
@@ -694,7 +738,7 @@ def _timed_window(u, s: PlanStep, a: Assumptions, first_window: dict) -> tuple:
     return (d, d + a.control_period)
 
 
-def _tracks(bins: list, a: Assumptions, groups: int = 16) -> list:
+def _tracks(bins: list, a: Assumptions, groups: int = 32) -> list:
     """A measured step's firing windows in at most ``groups`` runs of consecutive windows:
     ``[(cells, (earliest, latest))]``, a vehicle that ended in ``cells`` having taken between
     ``earliest`` and ``latest`` seconds."""
@@ -743,10 +787,7 @@ def _carry(i, s: PlanStep, cells, previous, a: Assumptions, raster: _Raster, tim
         _, _, end, _ = _crossing(i, s, s.until, cells, motion, a, raster, timeout, t_out,
                                  2 * _dt(raster, a, t_out), [])
         return end
-    out = np.zeros(raster.shape, dtype=bool)
-    for piece in motion.window(*_timed_window(s.until, s, a, first_window)):
-        out |= raster.dilate(cells, piece)
-    return out
+    return motion.sweep(raster, cells, *_timed_window(s.until, s, a, first_window))
 
 
 def _prove_step(i, s: PlanStep, t_out, start, previous, a: Assumptions, raster: _Raster,
@@ -766,11 +807,7 @@ def _prove_step(i, s: PlanStep, t_out, start, previous, a: Assumptions, raster: 
     problems: list = []
 
     def swept(t0, t1, cells=None):
-        cells = start if cells is None else cells
-        out = np.zeros(raster.shape, dtype=bool)
-        for piece in motion.window(t0, t1):
-            out |= raster.dilate(cells, piece)
-        return out
+        return motion.sweep(raster, start if cells is None else cells, t0, t1)
 
     # The cap, whatever the sounder says: the last time t at which no position of the whole
     # course [0, t] is within the stopping distance of shallow or unknown water, less a control
@@ -929,10 +966,8 @@ def _crossing(i, s, u: Crosses, start, motion: _Motion, a: Assumptions, raster: 
                 t1 = cut
         step = motion.increment(t, t1)
         grow = _union(zero, step)
-        course = np.zeros(raster.shape, dtype=bool)
-        for piece in motion.window(t, t1):
-            course |= raster.dilate(start, piece)
-        at_t1 = raster.dilate(start, motion.at(t1))
+        course = motion.sweep(raster, start, t, t1)
+        at_t1 = motion.reach(raster, start, t1)
         live_wait = course & raster.dilate(waiting, grow) if waiting.any() else empty
         arming = live_wait & arm_may if arm_may is not None else empty
         sources = armed | arming
@@ -999,9 +1034,7 @@ def _side(u: Crosses, start, motion: _Motion, a: Assumptions, raster: _Raster):
     """(side, doubtful cells): side True (fires going deeper) or False (shallower) when the
     detector certainly arms within the step's first ``confirm_time``, None when it may not;
     the cells of that first stretch where it may not."""
-    first = np.zeros(raster.shape, dtype=bool)
-    for piece in motion.window(0.0, a.confirm_time):
-        first |= raster.dilate(start, piece)
+    first = motion.sweep(raster, start, 0.0, a.confirm_time)
     D, h, ed = u.depth, a.hysteresis, a.depth_error
     with np.errstate(invalid="ignore"):
         near_shallow = raster.known & (raster.dmax < D - h - ed)  # readings surely below D - h

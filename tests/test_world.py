@@ -322,6 +322,50 @@ def test_point_vehicles_stay_inside_the_coupled_set(copied):
     assert east.max() - east.min() > 5.0
 
 
+def test_the_slowest_turns_stay_inside_the_set():
+    """The turn's time budget (at most a control period on the old heading, then TURN_RATE):
+    vehicles at its very edge (the command a full control period late, turning at exactly
+    TURN_RATE, constant extreme heading, speed and current errors) fly a North leg then a
+    U-turn South, every tick inside the set; and the budget tightens the set."""
+    import petri.world as W
+
+    a = Assumptions(**ERRORS)
+    zones = {"a": (EAST_OF[2.5], 0.0), "b": (EAST_OF[2.5], 20.0), "c": (EAST_OF[2.5], -10.0)}
+    plan = plan_of("a", [("a", "b", 0.0, {"elapsed": 20.0}, 20.0),
+                         ("b", "c", 180.0, {"elapsed": 30.0}, 30.0)])
+    world = prove_world(plan, LAKE, zones=zones, assumptions=a)
+    assert world.status == "safe", world.text()
+    # every combination of the extremes, flown together (vectorised), 0.02 s a tick
+    combos = np.array([(he, se, ca, late, sa) for he in (-1, 0, 1) for se in (-1, 1)
+                       for ca in range(0, 360, 45)
+                       for late, sa in [(CONTROL_PERIOD, q) for q in range(0, 360, 90)]
+                       + [(0.0, 0)]], dtype=float)
+    he, se, ca, late, sa = combos.T
+    e = zones["a"][0] + a.start_radius * np.sin(np.radians(sa))
+    n = zones["a"][1] + a.start_radius * np.cos(np.radians(sa))
+    cur_e, cur_n = a.current * np.sin(np.radians(ca)), a.current * np.cos(np.radians(ca))
+    v = a.speed * (1 + se * a.speed_error)
+    psi = np.zeros(len(combos))
+    dt, outside = 0.02, []
+    for k, length in ((0, 20.0), (1, 30.0 + CONTROL_PERIOD)):
+        for tick in range(1, int(round(length / dt)) + 1):
+            t = tick * dt
+            if k == 1:  # the command arrives after ``late``: turn to port at the rate
+                psi = np.where(t > late, np.maximum(psi - TURN_RATE * dt, -180.0), psi)
+            h = np.radians(psi + he * a.heading_error)
+            e = e + (v * np.sin(h) + cur_e) * dt
+            n = n + (v * np.cos(h) + cur_n) * dt
+            inside = world.contains(k, e, n)
+            if not inside.all():
+                outside.append((k + 1, round(t, 2), combos[~inside][0].tolist()))
+    assert not outside, outside[:3]
+    loose = W._Motion(a, 0.0, 180.0)
+    loose.slack = []
+    start = world.raster.disc(*zones["b"], 3.0)
+    tight = W._Motion(a, 0.0, 180.0).sweep(world.raster, start, 0.0, 25.0)
+    assert tight.sum() < 0.95 * loose.sweep(world.raster, start, 0.0, 25.0).sum()
+
+
 def test_simulated_vehicles_stay_inside_the_set(two_laps):
     """The project's kinematic simulator (and supervisor), flown with currents and start
     offsets within the bounds: every recorded position inside its step's set. Ten runs (each
