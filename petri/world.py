@@ -107,7 +107,7 @@ _PAD = 24  # cells of unknown ground around the grid, so that leaving it is seen
 _ARC = 8  # chords per arc of a velocity polygon
 _DISC = 16  # sides of the polygon circumscribing a disc
 _MAX_SAMPLES = 400  # time windows of one step
-_TURN_PIECE = 15.0  # deg: the pieces of a turn's arc, each with its time budget
+_TURN_PIECE = 30.0  # deg: the pieces of a turn's arc, each with its time budget
 #: pieces a side of a measured step's start set, each marched alone for its copies' tracks
 PIECES = 1
 #: s: the firing windows of a measured step (its copies' tracks)
