@@ -511,10 +511,17 @@ def test_sigterm_stops_the_thrust_and_resume_completes(ros, tmp_path):
     step, on ROS time, and completes."""
     query = "reach b2"
     # 10x: the world goes on while the run is down (the test's own steps included), and the
-    # resumed step's timeout counts that time
+    # resumed step's timeout counts that time. The resumed run plans, validates and proves the
+    # plan in the world again before it commands (seconds of CPU, ten times as many seconds of
+    # ROS time, more on a loaded machine): the mission's timeouts get room for that downtime.
+    text = TY_COLO.read_text()
+    assert "timeout_factor: 3.0" in text
+    mission = tmp_path / "ty_colo_patient.yaml"
+    mission.write_text(text.replace("timeout_factor: 3.0", "timeout_factor: 10.0")
+                       .replace("bathymetry: ty_colo_bathy.xyz", f"bathymetry: {BATHY}"))
     start_folaga_sim(ros, speedup=10.0)
     journal = tmp_path / "resume.journal"
-    cmd = [sys.executable, "-m", "cli", "run", str(TY_COLO), query, "--vehicle",
+    cmd = [sys.executable, "-m", "cli", "run", str(mission), query, "--vehicle",
            "folaga", "--journal", str(journal)]
     with BagRecorder(ros, tmp_path / "interrupted.bag", ("/aww_forward",)) as bag:
         proc = ros.spawn(cmd, "interrupted")
@@ -542,7 +549,7 @@ def test_sigterm_stops_the_thrust_and_resume_completes(ros, tmp_path):
               if r.get("kind") == "fire"]
     assert before == [("arrive", 1), ("arm", 2)]
 
-    code, doc, err = gozone_run(ros, TY_COLO, query, journal, "--resume")
+    code, doc, err = gozone_run(ros, mission, query, journal, "--resume")
     assert code == 0, err
     assert doc["status"] == "done" and doc["resumed_from"] == 2
     records = journal_records(journal)
