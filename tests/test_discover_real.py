@@ -64,8 +64,18 @@ def test_a_cycle_in_the_strait_is_found_flown_and_written(discovered):
                 and any(r["headings"] == c["headings"] for c in doc["cycles"])]
     assert _gozone("check", mission)[0] == 0
     assert _gozone("query", mission, "survey all")[0] == 0
-    code, out, _ = _gozone("validate", mission, "survey all")
-    assert code == 0 and "SOUND" in out
+    # the net is sound; the proof in the world then says SAFE, or names each problem (with
+    # the default safety.errors, a 78 km cycle's long legs may spread past a shore)
+    code, out, _ = _gozone("validate", mission, "survey all", "--json")
+    report = json.loads(out)
+    assert report["deadlocks"] == 0 and report["goal_reachable"] and not report["hangs"]
+    world = report["world"]
+    assert world["status"] in ("safe", "unsafe")
+    problems = [p for s in world["steps"] for p in s["problems"]]
+    assert (code == 0) == (world["status"] == "safe" and not report["defects"])
+    assert world["status"] == "safe" or all(p["kind"] in ("isobath_not_reached",
+                                                         "shallow_reachable", "off_survey")
+                                            and p["message"] for p in problems) and problems
 
 
 def test_the_same_grid_as_a_geotiff_gives_the_same_cycles(discovered, tmp_path):
