@@ -327,8 +327,14 @@ def test_a_run_killed_mid_way_leaves_a_log_that_replays_to_the_kill(tmp_path):
                     fires = [r for r in read_journal(journal)[0] if r.get("kind") == "fire"]
                 except Exception:  # a journal being written
                     pass
-            if len(fires) >= 3:
-                break
+            if len(fires) >= 3:  # the log is written after the journal: wait for it too
+                try:
+                    logged = [m for m in read_log(tmp_path / "killed.mcap").topic("/gozone/events")
+                              if m["kind"] == "fire"]
+                except Exception:  # not yet a log
+                    logged = []
+                if len(logged) >= 3:
+                    break
             assert proc.poll() is None, proc.stderr.read()
             time.sleep(0.05)
         proc.send_signal(signal.SIGKILL)
