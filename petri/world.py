@@ -87,7 +87,9 @@ from .mission_net import _expected
 
 __all__ = ["PING_PERIOD", "CONTROL_PERIOD", "TURN_RATE", "STOP_TIME", "SURFACE_TIME",
            "MAX_CELLS", "Assumptions", "StepWorld", "WorldProof", "prove_world",
-           "plan_timeouts", "default_timeouts", "mission_world", "plot_world", "attach_world"]
+           "plan_timeouts", "default_timeouts", "mission_world", "plot_world", "attach_world",
+           "CellRaster", "dilate_cells", "velocity_polygon", "disc_polygon", "minkowski_sum",
+           "convex_hull"]
 
 #: s: the echosounder gives a reading at least this often (the Riptide's 2 Hz; the Folaga 5 Hz).
 PING_PERIOD = 0.5
@@ -367,14 +369,7 @@ class _Raster:
         cols = np.flatnonzero(mask.any(axis=0))
         r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
         k, kr, kc = self.kernel(polygon)
-        window = mask[r0:r1, c0:c1]
-        if window.size * k.size <= 40_000 or min(window.size, k.size) <= 16:
-            full = np.zeros((window.shape[0] + k.shape[0] - 1, window.shape[1] + k.shape[1] - 1),
-                            dtype=bool)
-            for a, b in zip(*np.nonzero(window)):
-                full[a:a + k.shape[0], b:b + k.shape[1]] |= k
-        else:
-            full = _convolve(window, k) > 0.5
+        full = dilate_cells(mask[r0:r1, c0:c1], k)
         # full[a, b] is the cell (r0 + kr + a, c0 + kc + b)
         R0, C0 = r0 + kr, c0 + kc
         a0, b0 = max(0, -R0), max(0, -C0)
@@ -383,6 +378,29 @@ class _Raster:
         if a1 > a0 and b1 > b0:
             out[R0 + a0:R0 + a1, C0 + b0:C0 + b1] = full[a0:a1, b0:b1]
         return out
+
+
+def dilate_cells(window: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+    """The full dilation of a window of cells by a kernel of cell offsets (both boolean):
+    ``out[a, b]`` holds when some ``window[a - i, b - j]`` and ``kernel[i, j]`` do, ``out``
+    being ``window.shape + kernel.shape - 1``. Shifted copies of the smaller of the two, or
+    an FFT convolution when both are large. The proof's dilation (:meth:`_Raster.dilate`) and
+    the supervisor's on-line set (:mod:`gozone_runtime.where`) share it."""
+    k = kernel
+    full = np.zeros((window.shape[0] + k.shape[0] - 1, window.shape[1] + k.shape[1] - 1),
+                    dtype=bool)
+    if window.size * k.size <= 40_000 or min(window.size, k.size) <= 16:
+        cells = np.nonzero(window)
+        offsets = np.nonzero(k)
+        if len(offsets[0]) < len(cells[0]):  # one shifted copy of the window per offset
+            h, w = window.shape
+            for i, j in zip(*offsets):
+                full[i:i + h, j:j + w] |= window
+        else:
+            for a, b in zip(*cells):
+                full[a:a + k.shape[0], b:b + k.shape[1]] |= k
+        return full
+    return _convolve(window, k) > 0.5
 
 
 def _convolve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -1131,3 +1149,33 @@ def plot_world(world: WorldProof, bathy, path: str, *, plan: Optional[Plan] = No
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+# --- shared with the supervisor's on-line set (gozone_runtime.where) --------------------------
+#: The raster of a bathymetry's cells with each cell's depth range (``dmin``, ``dmax``,
+#: ``known``; ``kernel``, ``dilate``, ``disc``, ``extent``): the proof's, public for the
+#: supervisor's on-line set of possible positions.
+CellRaster = _Raster
+
+
+def velocity_polygon(a: Assumptions, lo: float, hi: float) -> np.ndarray:
+    """A convex polygon (counter-clockwise, metres per second east and north) holding every
+    velocity over the ground of a vehicle heading between ``lo`` and ``hi`` (nautical degrees,
+    the heading error not added) at a speed within ``[a.vmin, a.vmax]``, the current (at most
+    ``a.current`` in any direction) added: the proof's motion in one phase."""
+    return _velocities(a, lo, hi)
+
+
+def disc_polygon(radius: float) -> np.ndarray:
+    """A polygon holding the disc of ``radius`` metres around the origin (circumscribed)."""
+    return _disc(radius)
+
+
+def minkowski_sum(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The Minkowski sum of two convex polygons (counter-clockwise vertex arrays)."""
+    return _sum(a, b)
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """The convex hull of points, counter-clockwise (a few points when degenerate)."""
+    return _hull(points)
