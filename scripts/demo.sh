@@ -8,7 +8,9 @@ SWIPL="$(bash scripts/setup-swipl.sh 2>/dev/null)/swipl"
 mkdir -p out
 say() { printf '\n\033[1m$ %s\033[0m\n' "$*"; }
 # validate exits 1 on defects, the proof in the world's included (docs/nets.md): the demo shows
-# them and goes on; a usage or internal error (2, 4) still stops it.
+# them and goes on; a usage or internal error (2, 4) still stops it. The bundled missions are
+# sized like the report's experiment, smaller than the default safety.errors need: their world is
+# UNSAFE (docs/nets.md, "What a safe mission needs").
 verdict() { local rc=0; "$@" || rc=$?; [ "$rc" -le 1 ] || exit "$rc"
             [ "$rc" -eq 0 ] || echo "(exit 1: defects, shown above)"; }
 

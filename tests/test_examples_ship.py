@@ -66,3 +66,30 @@ def test_bench_skips_an_invalid_example_mission_with_a_line(capsys):
     assert "skipping examples/bad.yaml: not a valid mission" in err
     assert names and not any(n.startswith("bad:") for n in names)
     assert any(n.startswith("ty_colo:") for n in names)
+
+
+def test_the_safe_mission_example_in_nets_md_prints_what_it_shows():
+    """docs/nets.md's shoreward leg (What a safe mission needs) runs and prints the lines shown.
+    The 40 m shelf must be UNSAFE for any sound proof, by the assumptions' arithmetic alone:
+    the slowest vehicle (0.85 m/s over the ground) from the start disc's far edge needs at
+    least 105 / 0.85 s to reach the isobath, in which time the fastest (1.15 m/s) from the near
+    edge runs past the point where the shelf reaches 0.6 m (min_depth + depth error)."""
+    text = (ROOT / "docs" / "nets.md").read_text()
+    part = text.split("### What a safe mission needs", 1)[1].split("\n## ", 1)[0]
+    code = part.split("```python\n", 1)[1].split("```", 1)[0]
+    shown = part.split("```python\n", 1)[1].split("```", 1)[1].split("```\n", 1)[1]
+    shown = shown.split("```", 1)[0]
+    code = "\n".join(line[2:] for line in code.splitlines())
+    shown = [line.strip() for line in shown.splitlines() if line.strip()]
+    env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, env=env, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split("\n")[:-1] == shown
+    assert shown[0].startswith("shelf 40 m: UNSAFE") and shown[1] == "shelf 80 m: SAFE"
+    # the first principles: where the 40 m shelf's depth is 0.6 m, and how far the fastest gets
+    import numpy as np
+    shallow_at = float(np.interp(0.6, [-0.5, 0.9], [-60.0, -40.0]))  # about -44.3 m
+    slowest_fires = 105.0 / (1.0 * (1 - 0.1) - 0.05)
+    fastest_at = 95.0 - (1.0 * (1 + 0.1) + 0.05) * slowest_fires
+    assert fastest_at < shallow_at
