@@ -305,6 +305,7 @@ class _Raster:
         # west and south edges of cell (0, 0), padding included
         self.x0 = float(bathy.x[0]) - pad * self.cell[0]
         self.y0 = float(bathy.y[0]) - pad * self.cell[1]
+        self._kernels: dict = {}  # polygon -> kernel (kernel())
         self.edge = np.zeros(self.shape, dtype=bool)  # the outermost ring: the set left the grid
         self.edge[[0, -1], :] = True
         self.edge[:, [0, -1]] = True
@@ -335,7 +336,22 @@ class _Raster:
     def kernel(self, polygon: np.ndarray) -> tuple:
         """The cell offsets of a dilation by a convex polygon (metres): offsets ``o`` whose
         displacement ``o x cell`` lies in the polygon grown by a cell each way, so that a cell
-        is kept when its square meets the exact sum. Returns (array, row0, col0)."""
+        is kept when its square meets the exact sum. Returns (array, row0, col0), the array
+        shared (never to be changed in place)."""
+        key = (polygon.shape, polygon.tobytes())
+        found = self._kernels.get(key)
+        if found is None:
+            if len(self._kernels) >= 512:
+                self._kernels.clear()
+            k, kr, kc = self._kernel_of(polygon)
+            found = self._kernels[key] = (k, kr, kc, _row_spans(k))
+        return found[:3]
+
+    def _spans(self, polygon: np.ndarray) -> tuple:
+        self.kernel(polygon)
+        return self._kernels[(polygon.shape, polygon.tobytes())]
+
+    def _kernel_of(self, polygon: np.ndarray) -> tuple:
         dx, dy = self.cell
         box = np.array([[-dx, -dy], [dx, -dy], [dx, dy], [-dx, dy]]) * (1 + 1e-9)
         hull = _sum(polygon, box)  # convex, counter-clockwise
@@ -368,8 +384,12 @@ class _Raster:
             return out
         cols = np.flatnonzero(mask.any(axis=0))
         r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
-        k, kr, kc = self.kernel(polygon)
-        full = dilate_cells(mask[r0:r1, c0:c1], k)
+        k, kr, kc, spans = self._spans(polygon)
+        window = mask[r0:r1, c0:c1]
+        if spans is not None and window.size * k.size > 40_000:
+            full = _dilate_rows(window, spans, k.shape[1])
+        else:
+            full = dilate_cells(window, k)
         # full[a, b] is the cell (r0 + kr + a, c0 + kc + b)
         R0, C0 = r0 + kr, c0 + kc
         a0, b0 = max(0, -R0), max(0, -C0)
@@ -403,6 +423,54 @@ def dilate_cells(window: np.ndarray, kernel: np.ndarray) -> np.ndarray:
     return _convolve(window, k) > 0.5
 
 
+def _row_spans(kernel: np.ndarray) -> Optional[tuple]:
+    """(first, last) column of each kernel row, a row with none as (1, 0), when every row of
+    the kernel is one run of cells (a convex polygon's kernel is); None otherwise."""
+    filled = kernel.any(axis=1)
+    first = np.where(filled, kernel.argmax(axis=1), 1)
+    last = np.where(filled, kernel.shape[1] - 1 - kernel[:, ::-1].argmax(axis=1), 0)
+    if int(kernel.sum()) != int(np.maximum(last - first + 1, 0).sum()):
+        return None
+    return first.tolist(), last.tolist()
+
+
+def _dilate_rows(window: np.ndarray, spans: tuple, width: int) -> np.ndarray:
+    """:func:`dilate_cells` for a kernel whose rows are runs of cells (``spans``, from
+    :func:`_row_spans`; ``width`` its number of columns), exactly: each kernel row ORs the
+    window stretched sideways by its run, the stretches built by doubling (a run of ``L`` is
+    two overlapping runs of the power of two below it), shared by the rows of equal runs."""
+    first, last = spans
+    h, w = window.shape
+    lengths = [b - a + 1 for a, b in zip(first, last) if b >= a]
+    longest = max(lengths)
+    doubled = {1: window}  # p -> the window stretched by [0, p - 1] (w + p - 1 columns)
+    p = 1
+    while 2 * p <= longest:
+        prev = doubled[p]
+        nxt = np.zeros((h, w + 2 * p - 1), dtype=bool)
+        nxt[:, :prev.shape[1]] = prev
+        nxt[:, p:p + prev.shape[1]] |= prev
+        doubled[2 * p] = nxt
+        p *= 2
+    stretched: dict = {}
+    full = np.zeros((h + len(first) - 1, w + width - 1), dtype=bool)
+    for r, (a, b) in enumerate(zip(first, last)):
+        if b < a:
+            continue
+        n = b - a + 1
+        row = stretched.get(n)
+        if row is None:
+            q = 1 << (n.bit_length() - 1)
+            row = doubled[q]
+            if q != n:
+                row = np.zeros((h, w + n - 1), dtype=bool)
+                row[:, :w + q - 1] = doubled[q]
+                row[:, n - q:n - q + w + q - 1] |= doubled[q]
+            stretched[n] = row
+        full[r:r + h, a:a + row.shape[1]] |= row
+    return full
+
+
 def _convolve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The full 2-D convolution of two 0/1 arrays by FFT (counts, to within rounding)."""
     shape = (a.shape[0] + b.shape[0] - 1, a.shape[1] + b.shape[1] - 1)
@@ -432,20 +500,22 @@ def _fast_size(n: int) -> int:
 def _hull(points: np.ndarray) -> np.ndarray:
     """Convex hull, counter-clockwise (Andrew's monotone chain); degenerate input kept as the
     few distinct points (the kernel test then needs the box sum, which is never degenerate)."""
-    pts = np.unique(np.round(np.asarray(points, dtype=float), 12), axis=0)
+    # the distinct points in lexicographic order (as numpy's unique rows), then the chain on
+    # Python floats: the same IEEE arithmetic, without numpy's per-element overhead
+    pts = sorted(set(map(tuple, np.round(np.asarray(points, dtype=float), 12).tolist())))
     if len(pts) <= 2:
-        return pts
+        return np.array(pts, dtype=float).reshape(-1, 2)
 
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower, upper = [], []
+    lower: list = []
+    upper: list = []
     for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+        while len(lower) >= 2 and ((lower[-1][0] - lower[-2][0]) * (p[1] - lower[-2][1])
+                                   - (lower[-1][1] - lower[-2][1]) * (p[0] - lower[-2][0])) <= 0:
             lower.pop()
         lower.append(p)
-    for p in pts[::-1]:
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+    for p in reversed(pts):
+        while len(upper) >= 2 and ((upper[-1][0] - upper[-2][0]) * (p[1] - upper[-2][1])
+                                   - (upper[-1][1] - upper[-2][1]) * (p[0] - upper[-2][0])) <= 0:
             upper.pop()
         upper.append(p)
     return np.array(lower[:-1] + upper[:-1])
@@ -455,7 +525,7 @@ def _sum(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Minkowski sum of two convex polygons (counter-clockwise vertex arrays, as :func:`_hull`
     gives them): their edges merged by angle, from the sum of their lowest vertices."""
     a, b = _from_lowest(a), _from_lowest(b)
-    edges = np.vstack([np.roll(a, -1, axis=0) - a, np.roll(b, -1, axis=0) - b])
+    edges = np.concatenate((a[1:] - a[:-1], a[:1] - a[-1:], b[1:] - b[:-1], b[:1] - b[-1:]))
     edges = edges[np.abs(edges).sum(axis=1) > 1e-12]
     origin = a[0] + b[0]
     if not len(edges):
@@ -467,7 +537,7 @@ def _sum(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _from_lowest(p: np.ndarray) -> np.ndarray:
     k = int(np.lexsort((p[:, 0], p[:, 1]))[0])
-    return np.roll(p, -k, axis=0)
+    return np.concatenate((p[k:], p[:k])) if k else p
 
 
 def _union(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -534,6 +604,7 @@ class _Motion:
     def __init__(self, a: Assumptions, previous: Optional[float], heading: float):
         lo, hi, turned, sign = _turn_arc(previous, heading)
         eh = a.heading_error
+        self._memo: dict = {}  # ("at", tau) / ("tight", t0, t1) -> polygon
         self.straight = _velocities(a, heading - eh, heading + eh)
         bare = Assumptions(speed=1.0, speed_error=0.0, current=0.0)  # unit vectors only
         self.headings = _velocities(bare, lo - eh, hi + eh)
@@ -567,6 +638,12 @@ class _Motion:
     def _tight(self, t0: float, t1: float) -> np.ndarray:
         """The budgeted turn's convex set holding ``{Q(tau): t0 <= tau <= t1}``
         (its slack grows with tau: taken at ``t1``)."""
+        key = ("tight", t0, t1)
+        if key not in self._memo:
+            self._memo[key] = self._tight_of(t0, t1)
+        return self._memo[key]
+
+    def _tight_of(self, t0: float, t1: float) -> np.ndarray:
         out = _union(self.straight * t0, self.straight * t1)
         zero = np.zeros((1, 2))
         for d, slack in self.slack:
@@ -609,7 +686,10 @@ class _Motion:
         return out
 
     def at(self, tau: float) -> np.ndarray:
-        return self.increment(0.0, tau)
+        key = ("at", tau)
+        if key not in self._memo:  # the polygons are never changed in place: shared
+            self._memo[key] = self.increment(0.0, tau)
+        return self._memo[key]
 
     def window(self, t0: float, t1: float) -> list:
         """Convex pieces of ``{Q(tau): t0 <= tau <= t1}`` (split at the phases' ends: within
