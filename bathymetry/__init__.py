@@ -12,6 +12,8 @@ simulator and the plots all read the bottom through :class:`Bathymetry`.
   grid, triangle by triangle;
 * :mod:`bathymetry.kriging` — ordinary kriging of points (pykrige), the alternative to the
   linear interpolation of their triangulation;
+* :mod:`bathymetry.chart` — what every map shares: the land's and the isobaths' colours,
+  distinct colours for laps, cycles and steps, labels that do not overlap;
 * :mod:`bathymetry.axes` and :mod:`bathymetry.errors` — the grid's axes and
   :class:`BathymetryError`, shared by the readers.
 """

@@ -647,6 +647,8 @@ class Bathymetry:
         """
         from matplotlib.ticker import MaxNLocator
 
+        from .chart import ISOBATH_COLOUR, LAND_COLOUR
+
         water = np.where(self.known & ~self.land, self.depths, np.nan)
         if np.isnan(water).all():  # all land: shade nothing but the land
             water = np.where(self.known, 0.0, np.nan)
@@ -654,8 +656,9 @@ class Bathymetry:
         shading_levels = MaxNLocator(nbins=16).tick_values(lo, hi if hi > lo else lo + 1.0)
         filled = ax.contourf(self.x, self.y, water, levels=shading_levels, cmap=cmap)
         if self.land.any():  # land in sand colour; unknown ground stays blank
-            ax.contourf(self.x, self.y, np.where(self.land, 1.0, np.nan), levels=[0.5, 1.5],
-                        colors=["#d8c79a"])
+            land = ax.contourf(self.x, self.y, np.where(self.land, 1.0, np.nan),
+                               levels=[0.5, 1.5], colors=[LAND_COLOUR])
+            land.set_gid("land")
         if levels is None:
             levels = MaxNLocator(nbins=10).tick_values(lo, hi)
         inside = lambda vs: sorted(v for v in vs if lo < v < hi)  # noqa: E731
@@ -665,7 +668,7 @@ class Bathymetry:
             ax.contour(self.x, self.y, self.depths, levels=thin, colors="0.35",
                        linewidths=0.5)
         if strong:
-            lines = ax.contour(self.x, self.y, self.depths, levels=strong, colors="#b2182b",
+            lines = ax.contour(self.x, self.y, self.depths, levels=strong, colors=ISOBATH_COLOUR,
                                linewidths=2.0)
             ax.clabel(lines, fmt=lambda v: f"{v:g} m", fontsize=8)
         if points and self.points is not None:
