@@ -44,6 +44,9 @@ def register(sub) -> None:
     c.add_argument("--tina", metavar="F", help="write TINA .net text with intervals")
     c.add_argument("--dot", metavar="F", help="write Graphviz DOT (F.dot, F.gv), or draw it "
                    "with Graphviz (F.svg, F.pdf, F.png)")
+    c.add_argument("--no-faults", action="store_true",
+                   help="--dot: leave the fault transitions out, one dashed abort edge per "
+                        "step instead (PNML and TINA stay complete)")
     c.add_argument("--json", action="store_true", help="print the net JSON")
     max_steps_option(c)
     c.set_defaults(run=cmd_net)
@@ -147,6 +150,9 @@ def cmd_net(args, out) -> int:
     from petri.mission_net import build_mission_net
     from petri.pnml import pnml_string
 
+    if args.no_faults and not args.dot:
+        raise UsageError("--no-faults leaves the fault transitions out of the drawing: give "
+                         "--dot F too (PNML and TINA always hold them)")
     found = plan_and_mission(args, out)
     if found is None:
         return EXIT_NEGATIVE
@@ -161,7 +167,7 @@ def cmd_net(args, out) -> int:
         write_file(args.tina, tina_text(net), "TINA")
         written.append(args.tina)
     if args.dot:
-        dot = dot_text(net)
+        dot = dot_text(net, faults=not args.no_faults)
         ext = os.path.splitext(args.dot)[1].lower()
         if ext in DOT_DRAWN:  # the extension says what to write (checked before the work)
             try:

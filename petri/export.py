@@ -82,6 +82,8 @@ def tina_text(net: MissionNet) -> str:
     """
     net = net.observed()
     for t in net.transitions.values():
+        if t.role == "fault" and not faults:
+            continue
         lo, hi = t.interval
         if lo > hi or lo < 0 or not math.isfinite(lo):
             raise ExportError(f"transition {t.id}: interval [{lo:g}, {hi:g}] is empty or "
@@ -101,6 +103,8 @@ def tina_text(net: MissionNet) -> str:
     for p in net.places.values():
         lines.append(f"pl {_tina_name(p.id)}" + (f" ({p.tokens})" if p.tokens else ""))
     for t in net.transitions.values():
+        if t.role == "fault" and not faults:
+            continue
         lo, hi = t.interval
         a = math.floor(lo * f + 1e-9) if rounded else round(lo * f)
         if math.isinf(hi):
@@ -159,13 +163,41 @@ def _action_label(t) -> str:
     return s
 
 
-def dot_text(net: MissionNet) -> str:
+def dot_text(net: MissionNet, faults: bool = True) -> str:
     """The net as a Graphviz digraph: places as circles (a dot per token), transitions as
     boxes labelled with their interval, guard and action; timeouts dashed, forbidden places
-    red, ``done`` green."""
+    red, ``done`` green.
+
+    Parameters
+    ----------
+    net : MissionNet
+    faults : bool
+        Draw the fault transitions (a sensor lost, too shallow, the endurance clock: four or
+        more boxes per step place). False leaves them out and draws instead one dashed
+        orange edge per step, from the step's place to ``abort``, labelled ``fault`` (its
+        tooltip names the faults): the drawing of the mission, not the proof's net. The
+        PNML and TINA exports always hold every transition.
+
+    Examples
+    --------
+    >>> from reasoning.plan import Plan
+    >>> from petri.mission_net import build_mission_net
+    >>> p = Plan.from_dict({"query": "q", "start": "a", "steps": [{"from": "a", "to": "b",
+    ...     "kind": "leg", "cycle": None, "lap": None, "heading": 0, "cost": 1,
+    ...     "until": {"elapsed": 60}}]})
+    >>> net = build_mission_net(p)
+    >>> "fault_1_shallow" in dot_text(net), "fault_1_shallow" in dot_text(net, faults=False)
+    (True, False)
+    """
     out = [f"digraph {_dot_id(net.name)} {{", "  rankdir=LR;",
            '  node [fontname="Helvetica", fontsize=10];',
            '  edge [fontname="Helvetica", fontsize=9];']
+    left_out = [t for t in net.transitions.values() if t.role == "fault"] if not faults else []
+    if left_out:
+        note = (f"{len(left_out)} fault transitions left out: a dashed edge to abort per "
+                "step stands for them")
+        out.append(f"  label={_dot_id(note)};")
+        out.append("  labelloc=t;")
     for p in net.places.values():
         tokens = "●" * p.tokens if p.tokens <= 3 else str(p.tokens)
         label = p.id + (f"\n{tokens}" if tokens else "")
@@ -180,6 +212,8 @@ def dot_text(net: MissionNet) -> str:
             style = ', color=red, style=dashed'
         out.append(f"  {_dot_id(p.id)} [shape=circle, label={_dot_id(label)}{style}];")
     for t in net.transitions.values():
+        if t.role == "fault" and not faults:
+            continue
         lo, hi = t.interval
         interval = f"[{lo:g}, {'∞' if math.isinf(hi) else f'{hi:g}'}]"
         label = "\n".join(x for x in (t.id, interval, _guard_label(t), _action_label(t)) if x)
@@ -189,8 +223,29 @@ def dot_text(net: MissionNet) -> str:
             out.append(f"  {_dot_id(p)} -> {_dot_id(t.id)}" + (f" [label={w}]" if w != 1 else "") + ";")
         for p, w in t.outputs.items():
             out.append(f"  {_dot_id(t.id)} -> {_dot_id(p)}" + (f" [label={w}]" if w != 1 else "") + ";")
+    if left_out:
+        out += _fault_edges(net, left_out)
     out.append("}")
     return "\n".join(out) + "\n"
+
+
+def _fault_edges(net: MissionNet, left_out: list) -> list:
+    """One dashed edge per step from its place to abort, for the fault transitions left out
+    (a step that arms has two places with faults: the edge leaves the step's own place)."""
+    reasons: dict = {}
+    for t in left_out:
+        reasons.setdefault(t.step, []).append(t.fault or t.id)
+    lines = []
+    for step, why in sorted(reasons.items()):
+        place = next((p.id for p in net.places.values() if p.role == "step" and p.step == step),
+                     None)
+        if place is None:
+            continue
+        tip = "faults: " + ", ".join(dict.fromkeys(w.replace("_", " ") for w in why))
+        lines.append(f"  {_dot_id(place)} -> {_dot_id(net.abort)} [style=dashed, "
+                     f"color=orange3, fontcolor=orange3, label=\"fault\", "
+                     f"tooltip={_dot_id(tip)}];")
+    return lines
 
 
 def dot_available() -> Optional[str]:
