@@ -173,7 +173,8 @@ def add_executor_options(parser: argparse.ArgumentParser,
 OUTPUT_OPTIONS = {"output": ("-o", "the output"), "plot": ("--plot", "the plot"),
                   "log": ("--log", "the log"), "pnml": ("--pnml", "the PNML"),
                   "tina": ("--tina", "the TINA net"), "dot": ("--dot", "the drawing"),
-                  "journal": ("--journal", "the journal"), "mcap": ("--mcap", "the record")}
+                  "journal": ("--journal", "the journal"), "mcap": ("--mcap", "the record"),
+                  "timeline": ("--timeline", "the timeline")}
 DOT_TEXT = (".dot", ".gv")
 DOT_DRAWN = (".svg", ".pdf", ".png")
 
@@ -244,8 +245,8 @@ def check_outputs(args, parser) -> None:
         if not isinstance(path, str) or not path or path == "-":
             continue
         check_writable(path, what)
-        if attr == "plot":
-            check_plot_format(path)
+        if attr in ("plot", "timeline"):
+            check_plot_format(path, OUTPUT_OPTIONS[attr][0])
         elif attr == "dot":
             check_dot_format(path)
 

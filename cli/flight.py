@@ -40,6 +40,7 @@ def register(sub) -> None:
     c.add_argument("--json", action="store_true", help="print the simulation report JSON")
     c.add_argument("--plot", metavar="F.png", help="draw the trajectory over the bathymetry")
     c.add_argument("--log", metavar="F.csv", help="write one CSV row per observation")
+    _timeline_option(c)
     _view_options(c, "simulate")
     max_steps_option(c)
     c.set_defaults(run=cmd_simulate)
@@ -69,6 +70,7 @@ def register(sub) -> None:
                    help="folaga: do not start the watchdog node (gozone watchdog) that zeroes "
                         "the thrust when this run dies")
     _sim_options(c)
+    _timeline_option(c)
     _view_options(c, "run")
     c.add_argument("--json", action="store_true", help="print the run report JSON")
     max_steps_option(c)
@@ -86,6 +88,7 @@ def register(sub) -> None:
         c.add_argument(f"--{name}-topic", default=default, metavar="TOPIC",
                        help=f"default {default}")
     c.add_argument("--mcap", metavar="F.mcap", help="write the replay's MCAP log")
+    _timeline_option(c)
     c.add_argument("--json", action="store_true", help="print the replay report JSON")
     c.set_defaults(run=cmd_replay)
 
@@ -101,6 +104,33 @@ def register(sub) -> None:
     c.add_argument("--rate", type=positive, metavar="HZ",
                    help="re-publication rate while tripped (default ~rate, else 10)")
     c.set_defaults(run=cmd_watchdog)
+
+
+def _timeline_option(c) -> None:
+    c.add_argument("--timeline", metavar="F.png",
+                   help="draw the firings as a timeline: the steps as bars against mission "
+                        "time, arrivals, armings and the abort marked, faults shaded (PNG, "
+                        "SVG, PDF by the extension)")
+
+
+def write_timeline(args, net, firings, **kwargs) -> Optional[str]:
+    """With ``--timeline F``: draw ``firings`` ((mission time, transition id)) there; the
+    path, or None without the option."""
+    path = getattr(args, "timeline", None)
+    if not path:
+        return None
+    from gozone_runtime.timeline import plot_timeline
+    try:
+        return plot_timeline(path, net, firings, **kwargs)
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot write the timeline: {exc.strerror or exc}") from None
+
+
+def _simulation_timeline(args, net, report) -> Optional[str]:
+    from gozone_runtime.timeline import simulation_firings
+    return write_timeline(args, net, simulation_firings(report), end=report.sim_time,
+                          faults=report.faults, status=report.status, cause=report.cause,
+                          ended_at=(report.grounded or {}).get("t"))
 
 
 def _sim_options(c) -> None:
@@ -238,6 +268,9 @@ def cmd_simulate(args, out) -> int:
         except OSError as exc:
             raise UsageError(f"{args.plot}: cannot write the plot: {exc.strerror or exc}") from None
         extra.append(f"plot: {args.plot}")
+    timeline = _simulation_timeline(args, net, report)
+    if timeline:
+        extra.append(f"timeline: {timeline}")
     if args.log:
         extra.append(f"log: {args.log}")
     if args.mcap:
@@ -246,6 +279,8 @@ def cmd_simulate(args, out) -> int:
         d = report.to_dict()
         if args.mcap:
             d["mcap"] = args.mcap
+        if timeline:
+            d["timeline"] = timeline
         out.json(d)
     else:
         _print_simulation(out, report, extra)
@@ -346,13 +381,17 @@ def _run_sim(args, out, journal) -> int:
     if found is None:
         return EXIT_NEGATIVE
     report = found[3]
+    timeline = _simulation_timeline(args, found[1], report)
     if args.json:
         d = report.to_dict()
         d["journal"] = journal
         d["mcap"] = report.mcap
+        if timeline:
+            d["timeline"] = timeline
         out.json(d)
     else:
-        _print_simulation(out, report, [f"journal: {journal}", f"mcap: {report.mcap}"])
+        _print_simulation(out, report, [f"journal: {journal}", f"mcap: {report.mcap}"]
+                          + ([f"timeline: {timeline}"] if timeline else []))
     _linger(args, report.view)
     return EXIT_OK if report.status == "done" else EXIT_NEGATIVE
 
@@ -468,28 +507,37 @@ def _run_folaga(args, out, journal) -> int:
         if previous_term is not None:
             signal.signal(signal.SIGTERM, previous_term)
     code = _report_run(out, args, "folaga", result, sup, first, vehicle.events, resumed_from,
-                       journal, own_events=("echosounder", "compass"), mcap=view_log(view))
+                       journal, own_events=("echosounder", "compass"), mcap=view_log(view),
+                       net=net)
     _linger(args, view)
     return code
 
 
 def _report_run(out, args, name, result, sup, first, vehicle_events, resumed_from, journal,
-                own_events=(), mcap=None) -> int:
-    """Print what a run on a real vehicle did; the exit code.
+                own_events=(), mcap=None, net=None) -> int:
+    """Print what a run on a real vehicle did (and draw its ``--timeline``); the exit code.
 
     The vehicle's stamps are its own clock (ROS time, often seconds since 1970): the text
-    shows them as seconds since the run's first observation, and that start once."""
+    and the timeline show them as seconds since the run's first observation, and that start
+    once."""
     mission_time = result.sim_time - first[0] - sup.paused_total if first else 0.0
     cause = getattr(result, "cause", None)
+    t0 = first[0] if first else 0.0
+    timeline = None
+    if net is not None:
+        timeline = write_timeline(args, net, [(f["t"] - t0, f["transition"])
+                                              for f in result.fired if f["t"] is not None],
+                                  end=result.sim_time - t0 if first else None,
+                                  status=result.status, cause=cause)
     if args.json:
         out.json({"status": result.status, "vehicle": name, "mission_time": mission_time,
                   "paused": sup.paused_total, "wall_time": result.wall_time,
                   "cause": cause, "started": first[0] if first else None,
                   "fired": result.fired, "events": result.events,
                   "vehicle_events": list(vehicle_events), "observations": result.observations,
-                  "resumed_from": resumed_from, "journal": journal, "mcap": mcap})
+                  "resumed_from": resumed_from, "journal": journal, "mcap": mcap,
+                  **({"timeline": timeline} if timeline else {})})
     else:
-        t0 = first[0] if first else 0.0
         clock = "ROS time" if name == "folaga" else "host clock"
         out.text(f"{result.status} after {mission_time:.1f} s of mission time "
                  f"({sup.paused_total:.1f} s paused, {result.wall_time:.1f} s wall), "
@@ -506,6 +554,8 @@ def _report_run(out, args, name, result, sup, first, vehicle_events, resumed_fro
         out.text(f"journal: {journal}")
         if mcap:
             out.text(f"mcap: {mcap}")
+        if timeline:
+            out.text(f"timeline: {timeline}")
     return EXIT_OK if result.status == "done" else EXIT_NEGATIVE
 
 
@@ -585,7 +635,7 @@ def _run_riptide(args, out, journal) -> int:
                        [{"t": e["t"], "kind": e["kind"], "message": ", ".join(
                            f"{k}={v}" for k, v in e.items() if k not in ("t", "kind", "seq"))}
                         for e in bridge.events], resumed_from, journal,
-                       own_events=("riptide_",), mcap=view_log(view))
+                       own_events=("riptide_",), mcap=view_log(view), net=net)
     _linger(args, view)
     return code
 
@@ -626,8 +676,16 @@ def cmd_replay(args, out) -> int:
     finally:
         if view is not None:
             _close_view(args, view, report)
+    t0 = report.start if report.start is not None else 0.0
+    timeline = write_timeline(args, net, [(f["time"] - t0, f["transition"])
+                                          for f in report.fired if f["time"] is not None],
+                              end=None if report.end is None else report.end - t0,
+                              status=report.status, cause=report.cause)
     if args.json:
-        out.json(report.to_dict())
+        d = report.to_dict()
+        if timeline:
+            d["timeline"] = timeline
+        out.json(d)
     else:
         span = "" if report.start is None else f" over {report.end - report.start:.1f} s"
         out.text(f"replayed {report.observations} echosounder readings{span}: {report.status}"
@@ -642,6 +700,8 @@ def cmd_replay(args, out) -> int:
             out.text(f"same firings as recorded ({len(report.recorded)})")
         for d in report.differences:
             out.text(f"difference: {d['message']}")
+        if timeline:
+            out.text(f"timeline: {timeline}")
     bad = report.differences or report.status == "aborted"
     return EXIT_NEGATIVE if bad else EXIT_OK
 

@@ -161,8 +161,9 @@ def _end_marks(report, t, x, y) -> list:
     if grounded:
         marks.append({"east": grounded["east"], "north": grounded["north"], "marker": "X",
                       "colour": GROUNDED_COLOUR, "label": "grounded",
-                      "text": f"grounded at {grounded['t']:.0f} s (depth "
-                              f"{grounded['depth']:.2f} m)"})
+                      "text": f"grounded at {grounded['t']:.0f} s" + (
+                          f" (depth {grounded['depth']:.2f} m)" if grounded["depth"] > 0.005
+                          else " on land")})
     if report.status == "timeout" and len(t):
         marks.append({"east": float(x[-1]), "north": float(y[-1]), "marker": "P",
                       "colour": ABORT_COLOUR, "label": end_text("timeout", cause),
