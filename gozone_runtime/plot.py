@@ -37,9 +37,6 @@ def isobaths_of(net: MissionNet) -> list[float]:
     return sorted(levels)
 
 
-_isobaths = isobaths_of  # the name campaign/plot.py used
-
-
 def end_text(status: str, cause: Optional[str]) -> str:
     """How a run that did not end done ended, in words: ``aborted: echosounder lost``."""
     why = (cause or "").replace("_", " ")
