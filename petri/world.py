@@ -1189,34 +1189,37 @@ def plan_timeouts(plan: Plan, mission: Optional[Mission] = None,
     return plan.with_timeouts(pairs)
 
 
-def plot_world(world: WorldProof, bathy, path: str, *, plan: Optional[Plan] = None,
-               zones: Optional[dict] = None, title: Optional[str] = None) -> None:
-    """Draw the set of possible positions step by step over the bathymetry (PNG, Agg)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def world_figure(world: WorldProof, bathy, *, plan: Optional[Plan] = None,
+                 zones: Optional[dict] = None, title: Optional[str] = None):
+    """The figure of :func:`plot_world`: each step's set of positions in a colour of its own
+    (:func:`bathymetry.chart.distinct_colours`), the problems crossed out in red, the zones
+    labelled without overlap."""
     from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
 
-    fig, ax = plt.subplots(figsize=(8, 7), dpi=110)
+    from bathymetry.chart import GROUNDED_COLOUR, agg_figure, distinct_colours, place_labels
+
+    fig = agg_figure(figsize=(8, 7), dpi=110)
+    ax = fig.add_subplot()
     isobaths = sorted({s.until.depth for s in (plan.steps if plan else ())
                        if isinstance(s.until, Crosses)})
     bathy.draw(ax, highlight=isobaths + [world.assumptions.min_depth])
     r = world.raster
     xs = r.x0 + np.arange(r.shape[1] + 1) * r.cell[0]
     ys = r.y0 + np.arange(r.shape[0] + 1) * r.cell[1]
-    colours = plt.get_cmap("tab10")
-    for k, sw in enumerate(world.steps):
-        if sw.cells is None or not sw.cells.any():
-            continue
-        c = colours(k % 10)
+    drawn = [(k, sw) for k, sw in enumerate(world.steps) if sw.cells is not None
+             and sw.cells.any()]
+    handles = []
+    for (k, sw), c in zip(drawn, distinct_colours(len(drawn))):
         ax.pcolormesh(xs, ys, np.where(sw.cells, 1.0, np.nan), cmap=ListedColormap([c]),
                       alpha=0.35, shading="flat", rasterized=True)
-    for p in world.problems:
-        ax.plot(*p["at"], "x", color="red", markersize=9, mew=2)
+        handles.append(Patch(color=c, alpha=0.5, label=f"step {k + 1}"))
+    if world.problems:
+        ax.plot([p["at"][0] for p in world.problems], [p["at"][1] for p in world.problems],
+                ls="none", marker="x", color=GROUNDED_COLOUR, markersize=9, mew=2)
     if zones:
-        for z, (e, n) in zones.items():
-            ax.plot(e, n, "k.", markersize=4)
-            ax.annotate(z, (e, n), fontsize=7, xytext=(2, 2), textcoords="offset points")
+        ax.plot([e for e, _ in zones.values()], [n for _, n in zones.values()], "k.",
+                markersize=4)
     ext = [sw.extent for sw in world.steps if sw.extent is not None]
     if ext:
         e0 = min(e[0][0] for e in ext); n0 = min(e[0][1] for e in ext)
@@ -1224,11 +1227,21 @@ def plot_world(world: WorldProof, bathy, path: str, *, plan: Optional[Plan] = No
         m = 0.15 * max(e1 - e0, n1 - n0, 10.0)
         ax.set_xlim(e0 - m, e1 + m)
         ax.set_ylim(n0 - m, n1 + m)
+    if handles:
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7,
+                  frameon=False, ncol=1 + len(handles) // 25)
     ax.set_title(title or f"where the vehicle can be, step by step: {world.status.upper()}",
                  fontsize=10)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    if zones:
+        place_labels(ax, list(zones.items()), fontsize=7, offset=(2, 2))
+    return fig
+
+
+def plot_world(world: WorldProof, bathy, path: str, *, plan: Optional[Plan] = None,
+               zones: Optional[dict] = None, title: Optional[str] = None) -> None:
+    """Draw the set of possible positions step by step over the bathymetry (PNG, Agg)."""
+    world_figure(world, bathy, plan=plan, zones=zones, title=title).savefig(path)
 
 
 # --- shared with the supervisor's on-line set (gozone_runtime.where) --------------------------
