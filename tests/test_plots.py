@@ -281,46 +281,49 @@ def _boxes(dot: str) -> set:
 
 
 def test_net_dot_no_faults_draws_one_abort_edge_per_step(world, tmp_path):
+    from petri.export import dot_text
+
     _, plan, net, _ = world
-    full, lean = tmp_path / "full.dot", tmp_path / "lean.dot"
-    assert _gozone("net", TY_COLO, EXPERIMENT, "--dot", full)[0] == 0
-    assert _gozone("net", TY_COLO, EXPERIMENT, "--dot", lean, "--no-faults")[0] == 0
-    full_text, lean_text = full.read_text(), lean.read_text()
+    full_text, lean_text = dot_text(net), dot_text(net, faults=False)
     faults = {t.id for t in net.transitions.values() if t.role == "fault"}
     assert len(faults) > 4 * len(plan.steps)
     assert _boxes(full_text) == set(net.transitions)
     assert _boxes(lean_text) == set(net.transitions) - faults
-    assert not any(f in lean_text for f in faults)
+    assert not any(f'"{f}"' in lean_text for f in faults)
     edges = re.findall(r'^\s*"([^"]+)" -> "abort" \[style=dashed[^]]*label="fault"', lean_text,
                        re.M)
     step_places = {p.step: p.id for p in net.places.values() if p.role == "step"}
     assert sorted(edges) == sorted(step_places[i] for i in range(1, len(plan.steps) + 1))
-    # the timeouts are still there, and the PNML is whole
     assert any(net.transitions[b].role == "timeout" for b in _boxes(lean_text))
-    pnml = tmp_path / "n.pnml"
-    assert _gozone("net", TY_COLO, EXPERIMENT, "--pnml", pnml, "--no-faults", "--dot",
-                   tmp_path / "x.dot")[0] == 0
-    assert all(f in pnml.read_text() for f in faults)
+    # the command writes that drawing (its timeouts are the world's: the nodes are the same),
+    # and a PNML that is whole
+    lean, pnml = tmp_path / "lean.dot", tmp_path / "n.pnml"
+    code, out, err = _gozone("net", TY_COLO, EXPERIMENT, "--dot", lean, "--no-faults",
+                             "--pnml", pnml)
+    assert code == 0, err
+    written = lean.read_text()
+    assert _boxes(written) == _boxes(lean_text)
+    assert sorted(re.findall(r'^\s*"([^"]+)" -> "abort" \[style=dashed', written, re.M)) == \
+        sorted(edges)
+    assert all(f'"{f}"' in pnml.read_text() for f in faults)
     code, _, err = _gozone("net", TY_COLO, EXPERIMENT, "--no-faults")
     assert code == 2 and err.startswith("gozone: error: ") and "--dot" in err
 
 
-def test_net_svg_without_faults_is_far_smaller(world, tmp_path):
-    from petri.export import dot_available
+def test_net_svg_without_faults_is_far_smaller(world):
+    from petri.export import dot_available, dot_text, render_svg
 
     if dot_available() is None:
         pytest.skip("Graphviz's dot is not installed")
+    net = world[2]
 
-    def size(path):
-        head = path.read_text()[:2000]
-        w, h = re.search(r'<svg width="([\d.]+)pt" height="([\d.]+)pt"', head).groups()
+    def size(svg: bytes):
+        w, h = re.search(rb'<svg width="([\d.]+)pt" height="([\d.]+)pt"', svg[:2000]).groups()
         return float(w) * float(h)
 
-    full, lean = tmp_path / "full.svg", tmp_path / "lean.svg"
-    assert _gozone("net", TY_COLO, EXPERIMENT, "--dot", full)[0] == 0
-    assert _gozone("net", TY_COLO, EXPERIMENT, "--dot", lean, "--no-faults")[0] == 0
+    full, lean = render_svg(dot_text(net)), render_svg(dot_text(net, faults=False))
     assert size(lean) < 0.5 * size(full)
-    assert lean.stat().st_size < 0.5 * full.stat().st_size
+    assert len(lean) < 0.5 * len(full)
 
 
 # -- the timeline -----------------------------------------------------------------------------
@@ -374,3 +377,11 @@ def test_simulate_and_run_write_the_timeline_and_refuse_a_bad_one_first(tmp_path
         assert code == 2 and out == "" and said in err, err
         assert err.startswith("gozone: error: ") and err.count("\n") == 1
         assert not Path(bad).exists()
+
+
+def test_the_ground_station_draws_land_in_the_plots_colour():
+    assets = ROOT / "gozone_runtime" / "station_assets"
+    js, css = (assets / "station.js").read_text(), (assets / "station.css").read_text()
+    land_js = re.search(r'if \(d <= 0\) return "(#[0-9a-fA-F]{6})"', js).group(1)
+    land_css = re.search(r"\.key\.land \{ background: (#[0-9a-fA-F]{6}); \}", css).group(1)
+    assert to_rgba(land_js) == to_rgba(land_css) == to_rgba(LAND_COLOUR)

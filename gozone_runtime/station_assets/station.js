@@ -23,7 +23,7 @@ function fit(canvas) {   // metres -> pixels, same scale both ways
 
 function depthColour(d) {
   if (d === null) return null;
-  if (d <= 0) return "#c2a878";            // land: the same colour as the plots
+  if (d <= 0) return "#d8c79a";            // land: the same colour as the plots
   const f = Math.max(0, Math.min(1, d / (S.maxDepth || 1)));
   const c = (a, b) => Math.round(a + (b - a) * f);
   return `rgb(${c(198, 8)},${c(232, 69)},${c(255, 148)})`;
