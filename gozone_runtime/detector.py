@@ -171,11 +171,18 @@ class SpikeFilter:
     With no track yet (the mission's start), or none for ``relock`` s (the track lost: a wall,
     a long silence), a reading counts when at least ``need`` of the ``window - 1`` readings
     before it agree with it within the same bound: the track starts again from readings that
-    agree with each other.
+    agree with each other. At the start those readings were held back, not dropped: when the
+    first track starts, the held readings that agree with the one that starts it count too,
+    late but in their order (:meth:`take`), so the start of a mission loses no true reading to
+    the filter. At a relock they stay out: they left a track once known, and a relock can
+    be onto repeated spikes, which they would then count several times over.
 
     >>> f = SpikeFilter(base=0.15, rate=0.25, need=2, window=9)
     >>> [f.feed(0.2 * k, x) for k, x in enumerate((6.5, 2.0, 2.01, 2.02, 6.4, 0.9, 2.03, 4.1))]
     [False, False, False, True, False, False, True, False]
+    >>> f = SpikeFilter(base=0.15, rate=0.25, need=2, window=9)
+    >>> [f.take(0.5 * k, x) for k, x in enumerate((6.5, 2.0, 2.01, 2.02, 6.4, 2.03))]
+    [[], [], [], [(0.5, 2.0), (1.0, 2.01), (1.5, 2.02)], [], [(2.5, 2.03)]]
     """
 
     __slots__ = ("base", "rate", "need", "relock", "_window", "_track", "_track_t", "_all")
@@ -186,30 +193,44 @@ class SpikeFilter:
         self.rate = float(rate)
         self.need = max(0, int(need))
         self.relock = float(relock)
-        self._window: deque = deque(maxlen=max(1, int(window) - 1))  # (time, reading)
+        # [time, reading, counted]: the readings before the next one, counted or held back
+        self._window: deque = deque(maxlen=max(1, int(window) - 1))
         self._track: Optional[float] = None
         self._track_t = 0.0
         self._all = self.rate == math.inf
 
     def feed(self, now: float, reading: float) -> bool:
         """Take a fresh reading at mission time ``now``; True when it counts (always, with an
-        infinite ``rate``)."""
+        infinite ``rate``). The held readings it may release are :meth:`take`'s."""
+        return bool(self.take(now, reading))
+
+    def take(self, now: float, reading: float) -> list:
+        """Take a fresh reading at mission time ``now``; the ``(time, reading)`` pairs that
+        count from now on, in their order: none (a spike, or a reading held back while no
+        track is known), this one (on the track), or, when this reading starts the track,
+        the readings held since the start that agree with it, then this one (only the first
+        track releases readings)."""
         if self._all:
-            return True
+            return [(now, reading)]
         track, since = self._track, now - self._track_t
+        held: list = []
         if track is not None and since <= self.relock:
             tol = self.base + self.rate * (since if since > 0.0 else 0.0)
             ok = -tol <= reading - track <= tol
         else:
-            base, rate, n = self.base, self.rate, 0
-            for t, d in self._window:
-                if abs(reading - d) <= base + rate * (now - t):
-                    n += 1
-            ok = n >= self.need
-        self._window.append((now, reading))
-        if ok:
-            self._track, self._track_t = reading, now
-        return ok
+            base, rate = self.base, self.rate
+            agree = [entry for entry in self._window
+                     if abs(reading - entry[1]) <= base + rate * (now - entry[0])]
+            ok = len(agree) >= self.need
+            if ok and track is None:  # the first track: the readings held since the start
+                held = [entry for entry in agree if not entry[2]]
+                for entry in held:
+                    entry[2] = True
+        self._window.append([now, reading, ok])
+        if not ok:
+            return []
+        self._track, self._track_t = reading, now
+        return [(t, d) for t, d, _ in held] + [(now, reading)]
 
 
 class ShallowWatch:

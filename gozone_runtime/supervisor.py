@@ -55,7 +55,9 @@ missing reading (None, NaN, negative) and the same sample handed again are not f
 fresh echosounder readings that are plausible (:class:`~gozone_runtime.detector.SpikeFilter`:
 on the bottom's track, given how fast the bottom can change under the vehicle; a reading of
 0 m is no measurement) reach the isobath detectors and the shallow-water count: a spike
-confirms nothing. A sensor that is stuck or lies is for the bathymetry to catch (capped
+confirms nothing. The readings held back at the start, before the first track, count once
+readings agreeing with them start it, in their order, at that observation; one taken before the
+last firing counts for the shallow water only. A sensor that is stuck or lies is for the bathymetry to catch (capped
 timeouts, plausibility of the position set). Water shallower than ``safety.min_depth``, confirmed by ``detection.confirm`` readings,
 fires the shallow fault; mission time beyond ``safety.max_duration`` the endurance fault. The
 faults are transitions of the net, from every step place.
@@ -613,17 +615,27 @@ class Supervisor:
                 w.grace(self.time)
         depth = _usable(obs.depth) if valid else None
         heading = _usable_heading(obs.heading) if valid else None
+        readings: list = [(self.time, None)]
         if not self._watch["echosounder"].feed(self.time, depth, obs.depth_stamp):
-            depth = None  # the same sample again: it neither counts nor resets
-        elif depth <= 0.0 or not self._spikes.feed(self.time, depth):
+            pass  # the same sample again: it neither counts nor resets
+        elif depth > 0.0:
             # no water under the transducer is no measurement (a sounder clamped at the
-            # surface); a reading off the bottom's track is a spike: fresh, confirming nothing
-            depth = None
+            # surface); a reading off the bottom's track is a spike: fresh, confirming nothing.
+            # The readings held back at the start count once the first track starts, late but
+            # in their order (SpikeFilter.take).
+            readings = self._spikes.take(self.time, depth) or readings
         if "compass" in self._watch:
             self._watch["compass"].feed(self.time, heading, obs.heading_stamp)
-        shallow = self._shallow.feed(depth)
-        holds = self._sense(depth, valid)
-        self._run(holds, shallow, obs_t, valid)
+        # A held reading from before the last firing was taken under another marking: the
+        # shallow-water count has it, the detectors of the steps marked now do not.
+        for at, depth in readings:
+            shallow = self._shallow.feed(depth)
+            if at < self.time and self.fired and at <= self.fired[-1]["time"]:
+                depth = None
+            holds = self._sense(depth, valid)
+            self._run(holds, shallow, obs_t, valid)
+            if self.finished:
+                break
         return self._command
 
     def request_abort(self, reason: str = "operator", message: str = "") -> None:

@@ -89,10 +89,6 @@ CROSSING = MISSION.replace("until: {elapsed: 1.5}}", "until: {crosses: 3.5, goin
                            1)
 
 
-@pytest.mark.xfail(reason="known since the supervisor's bottom track (spike filter) landed: on this "
-                          "scenario's 0.25 m/s ramp the first leg times out at 6 s before its "
-                          "isobath is confirmed; not yet understood (closing note of issue 15)",
-                   strict=False)
 def test_run_on_the_riptide_through_the_moos_tools(tmp_path):
     assert "crosses: 3.5" in CROSSING
     # water depth 3.0 m, going deeper by 0.25 m/s: armed (3 readings short of 3.4 m), then

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from gozone_runtime import Command, Observation, Supervisor
-from gozone_runtime.detector import IsobathDetector
+from gozone_runtime.detector import IsobathDetector, SpikeFilter
 from gozone_runtime.journal import JournalError, read_journal
 from petri.mission_net import build_mission_net
 from reasoning import Reasoner, load_mission
@@ -86,6 +86,47 @@ def test_spikes_dropouts_and_nan_never_fire():
     assert not sup.done
     sup.step(Observation(t=55.0, depth=2.12, depth_stamp=4))  # a new one, of the same value
     assert sup.done and sup.fired[-1]["t"] == 55.0
+
+
+def test_the_readings_that_start_the_bottom_track_count_then_in_their_order():
+    # The spike filter knows no track at the start: it holds readings until 3 agree with one
+    # (the 4th here). Those 3 were true; they count once the track starts, so a vehicle that
+    # starts 3 readings short of the arming band still arms (at 1.5 s, the 4th observation),
+    # then 3 readings beyond 2.0 m (2.5, 3.0, 3.5 s) confirm the crossing. Dropping them, it
+    # never armed and the step timed out (the Riptide run of tests/test_riptide_run.py).
+    net = hand_net([{"from": "a", "to": "b", "heading": 0.0, "timeout": 60.0,
+                     "until": {"crosses": 2.0, "going": "deeper"}}], confirm=3)
+    series = [1.6, 1.7, 1.8, 1.9, 2.0, 2.1, 2.2, 2.3, 2.4]
+    sup = Supervisor(net)
+    for k, d in enumerate(series):
+        sup.step(Observation(t=0.5 * k, depth=d))
+    assert [(f["transition"], f["time"]) for f in sup.fired] == [("arm_1", 1.5),
+                                                                 ("arrive_1", 3.5)]
+
+
+def test_held_readings_from_before_a_firing_do_not_reach_the_next_step():
+    # step 1 ends on its clock at 1.0 s, while the readings of 0, 0.5 and 1.0 s are still held;
+    # they start the track at 1.5 s but were taken before step 2 began: its detector arms on
+    # readings of its own (1.5, 2.0, 2.5 s), not at 1.5 s on the held ones
+    net = hand_net([{"from": "a", "to": "b", "heading": 0.0, "until": {"elapsed": 1.0}},
+                    {"from": "b", "to": "c", "heading": 90.0, "timeout": 60.0,
+                     "until": {"crosses": 2.0, "going": "deeper"}}], confirm=3)
+    series = [1.6, 1.7, 1.8, 1.85, 1.86, 1.87, 1.88]
+    sup = Supervisor(net)
+    for k, d in enumerate(series):
+        sup.step(Observation(t=0.5 * k, depth=d))
+    assert [(f["transition"], f["time"]) for f in sup.fired] == [("arrive_1", 1.0),
+                                                                 ("arm_2", 2.5)]
+
+
+def test_only_the_first_bottom_track_releases_held_readings():
+    f = SpikeFilter(base=0.15, rate=0.25, need=3, window=9)
+    start = [f.take(float(k), d) for k, d in enumerate((2.0, 2.05, 2.1, 2.1))]
+    assert start == [[], [], [], [(0.0, 2.0), (1.0, 2.05), (2.0, 2.1), (3.0, 2.1)]]
+    # a wall: 5 m shallower, off the track; 2 s on, 3 readings that agree restart it, and
+    # only the reading that restarts it counts (a relock may be onto repeated spikes)
+    wall = [f.take(float(k), d) for k, d in enumerate((7.0, 7.0, 7.02, 7.01), start=4)]
+    assert wall == [[], [], [], [(7.0, 7.01)]]
 
 
 def test_shallower_and_either_way():
