@@ -31,6 +31,7 @@ import argparse
 import math
 import os
 import pickle
+import resource
 import statistics
 import subprocess
 import sys
@@ -126,6 +127,12 @@ def timed(fn, repeat: int):
     return (statistics.median(times), min(times), max(times), len(times)), result
 
 
+def children_cpu() -> float:
+    """CPU seconds (user + system) of the finished child processes so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def run_size(n: int, repeat: int, tmp: str) -> dict:
     path = os.path.join(tmp, f"grid{n}.yaml")
     with open(path, "w") as f:
@@ -166,19 +173,24 @@ def run_size(n: int, repeat: int, tmp: str) -> dict:
     t0 = time.perf_counter()
     subprocess.run(gozone, env=env, check=True, capture_output=True, cwd=ROOT)
     first_ours = time.perf_counter() - t0
+    cpu0 = children_cpu()
     cold_ours, _ = timed(lambda: subprocess.run(gozone, env=env, check=True,
                                                 capture_output=True, cwd=ROOT), repeat)
+    cold_cpu = (children_cpu() - cpu0) / cold_ours[3]
     graph_file = os.path.join(tmp, f"grid{n}.pickle")
     with open(graph_file, "wb") as f:
         pickle.dump(g, f, protocol=pickle.HIGHEST_PROTOCOL)
     nx_cmd = [PYTHON, "-c", NX_COLD, graph_file, s, t, avoid]
+    cpu0 = children_cpu()
     cold_nx, out = timed(lambda: subprocess.run(nx_cmd, check=True, capture_output=True,
                                                 text=True), repeat)
+    cold_nx_cpu = (children_cpu() - cpu0) / cold_nx[3]
     assert abs(float(out.stdout) - nx_cost) < 1e-6
     return dict(zones=len(mission.zones), steps=len(mission.steps), route=len(plan.steps),
                 parse_ours=parse_ours, parse_nx=parse_nx, build_ours=build_ours,
                 build_nx=build_nx, warm_ours=warm_ours, warm_nx=warm_nx, floor=floor,
-                cold_ours=cold_ours, cold_nx=cold_nx, first_ours=first_ours)
+                cold_ours=cold_ours, cold_nx=cold_nx, first_ours=first_ours,
+                cold_cpu=cold_cpu, cold_nx_cpu=cold_nx_cpu)
 
 
 def _cell(stat, scale=1.0, digits=2, repeat=7) -> str:
@@ -192,8 +204,8 @@ def table(rows, repeat: int = 7) -> str:
         return _cell(stat, scale, digits, repeat)
 
     head = ("| zones | steps | route steps | parse s: Go-Zone / PyYAML | build s: Prolog KB / "
-            "DiGraph | warm query ms: Go-Zone / networkx (scipy floor) | cold query s, cached: "
-            "`gozone query` / networkx + pickle | first `gozone query` s (writes the cache) |")
+            "DiGraph | warm query ms: Go-Zone / networkx (scipy floor) | cold query s, cached "
+            "(CPU s a run): `gozone query` / networkx + pickle | first `gozone query` s (writes the cache) |")
     lines = [head, "|" + "---|" * 8]
     for r in rows:
         lines.append(
@@ -204,7 +216,8 @@ def table(rows, repeat: int = 7) -> str:
             f"(x{r['build_ours'][0] / r['build_nx'][0]:.2f}) | "
             f"{cell(r['warm_ours'], 1e3, 1)} / {cell(r['warm_nx'], 1e3, 1)} "
             f"(x{r['warm_ours'][0] / r['warm_nx'][0]:.2f}; {r['floor'] * 1e3:.1f}) | "
-            f"{cell(r['cold_ours'])} / {cell(r['cold_nx'])} | {r['first_ours']:.1f} |")
+            f"{cell(r['cold_ours'])} ({r['cold_cpu']:.2f} CPU) / {cell(r['cold_nx'])} "
+            f"({r['cold_nx_cpu']:.2f} CPU) | {r['first_ours']:.1f} |")
     return "\n".join(lines)
 
 
@@ -220,13 +233,17 @@ def main(argv=None):
                                              "1000,10000,100000")).split(",")]
     repeat = args.repeat or (3 if args.quick else 7)
     rows = []
+    load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
             rows.append(run_size(n, repeat, tmp))
             print(f"  {n} zones done", file=sys.stderr)
     out = table(rows, repeat)
     print(out)
-    note = (f"Measured {time.strftime('%Y-%m-%d')} on {os.cpu_count()} cores, each cell the "
+    note = (f"Measured {time.strftime('%Y-%m-%d')} on {os.cpu_count()} cores (load average "
+            f"{load_before:.1f} at the start, {os.getloadavg()[0]:.1f} at the end: on a "
+            "loaded machine a cold query's wall time is mostly waiting for a core, and its "
+            "CPU seconds are the figure to read), each cell the "
             f"median of {repeat} runs (min-max in brackets; a stage slower than {SLOW:g} s a run "
             f"runs {SLOW_RUNS} times, as its cell says); xN is Go-Zone / peer (below 1: "
             "Go-Zone is faster). Query: `from S reach T avoiding Y` across the grid; all three "

@@ -9,7 +9,9 @@ and the file's bytes:
 - ``KEY.mission``: the validated :class:`~reasoning.mission.Mission` in ``marshal`` form (plain
   tuples, numbers and strings: nothing there is code), behind a magic line, the SHA-256 of
   the rest and the SHA-256 of the facts file (a line of its own, so that pruning reads which
-  quick-load file an entry names without reading the entry);
+  quick-load file an entry names without reading the entry). The zones, cycles and steps are
+  marshalled row by row, with each row's offset: a row is unmarshalled, and its object made,
+  when it is first asked for (a query touches a few hundred of a large mission's rows);
 - ``KEY.HASH.qlf``: the mission's Prolog file (:func:`~reasoning.compiler.compile_mission`, in a
   module named after the key) quick-compiled by SWI-Prolog, which loads it about twenty times
   faster than it consults the same facts. A quick-load file is code: the cache folder is
@@ -49,7 +51,9 @@ import marshal
 import os
 import sys
 import tempfile
+from array import array
 from functools import lru_cache
+from itertools import accumulate
 from pathlib import Path
 from collections.abc import Mapping, Sequence
 from typing import Optional
@@ -64,7 +68,7 @@ __all__ = ["cache_dir", "open_reasoner", "load_cached", "MIN_BYTES", "FORMAT"]
 
 MIN_BYTES = 256 * 1024  # smaller mission files are read directly
 MAX_ENTRIES = 16  # the least recently used entries beyond these are removed
-FORMAT = 2  # of the entries; part of the key
+FORMAT = 3  # of the entries; part of the key
 #: Seconds a file no entry names may be a writer's work in progress (a quick-load file renamed
 #: into place before its .mission, a temporary file): older ones are orphans, pruned.
 GRACE = 600.0
@@ -109,21 +113,59 @@ def _key(data: bytes, base_dir: str) -> str:
 
 
 # --- the mission as plain data ---------------------------------------------------------------
+# An entry's body holds the mission's few scalars as they are, and each of its big tables (the
+# zones, the cycles, the steps) as one byte string of marshalled rows with their offsets: a
+# row is unmarshalled when its object is first asked for. A query on a 10^5-zone mission
+# touches a few hundred of them; unmarshalling every row took longer than the query.
 def _step_row(s: Step) -> tuple:
     return (s.index, s.kind, s.source, s.target, s.heading, until_value(s.until), s.cost,
             s.cycle, s.timeout, s.heading_auto, s.line)
 
 
+def _pack(rows) -> tuple:
+    """(offsets, rows): the rows marshalled one after the other, and where each starts (an
+    array of ``len(rows) + 1`` native 64-bit integers, as bytes)."""
+    parts = [marshal.dumps(row) for row in rows]
+    offsets = array("q", [0])
+    offsets.extend(accumulate(len(part) for part in parts))
+    return offsets.tobytes(), b"".join(parts)
+
+
+class _Packed:
+    """The rows of a :func:`_pack`, each unmarshalled when asked for."""
+
+    __slots__ = ("_offsets", "_blob")
+
+    def __init__(self, packed: tuple):
+        offsets, blob = packed
+        self._offsets = memoryview(offsets).cast("q")
+        self._blob = memoryview(blob)
+        if len(self._offsets) < 1 or self._offsets[-1] != len(blob):
+            raise ValueError("packed rows: the offsets do not match the rows")
+
+    def __len__(self) -> int:
+        return len(self._offsets) - 1
+
+    def row(self, i: int):
+        return marshal.loads(self._blob[self._offsets[i]:self._offsets[i + 1]])
+
+
 def _mission_rows(m: Mission) -> tuple:
-    return (m.name, m.start, m.speed, m.origin, (m.detection.hysteresis, m.detection.confirm),
-            m.timeout_factor, m.bathymetry,
-            (m.safety.sensor_timeout, m.safety.min_depth, m.safety.max_duration,
-             tuple(m.safety.errors.to_dict().values())),
-            [(c, s.lap_factor, s.capture_radius, s.certified) for c, s in m.stability.items()],
-            list(m.warnings), m.control_period,
-            [(z.id, z.east, z.north, z.cycle, z.line) for z in m.zones.values()],
-            [(c.id, c.line, [_step_row(s) for s in c.legs]) for c in m.cycles.values()],
-            [_step_row(s) for s in m.transitions])
+    legs = [s for c in m.cycles.values() for s in c.legs]
+    cycles, first = [], 0
+    for c in m.cycles.values():
+        cycles.append((c.line, first, len(c.legs)))
+        first += len(c.legs)
+    return (sys.byteorder,
+            (m.name, m.start, m.speed, m.origin, (m.detection.hysteresis, m.detection.confirm),
+             m.timeout_factor, m.bathymetry,
+             (m.safety.sensor_timeout, m.safety.min_depth, m.safety.max_duration,
+              tuple(m.safety.errors.to_dict().values())),
+             [(c, s.lap_factor, s.capture_radius, s.certified) for c, s in m.stability.items()],
+             list(m.warnings), m.control_period),
+            tuple(m.zones), _pack((z.east, z.north, z.cycle, z.line) for z in m.zones.values()),
+            tuple(m.cycles), _pack(cycles),
+            len(legs), _pack(_step_row(s) for s in legs + list(m.transitions)))
 
 
 def _make(cls, values: dict):
@@ -159,51 +201,62 @@ class _Rows(Mapping):
     """A read-only mapping id -> object over stored rows, each object made on first use: a
     query on a 10^5-zone mission touches a few hundred of them."""
 
-    def __init__(self, rows: list, make):
-        self._rows = rows
-        self._make = make
-        self._pos = {row[0]: i for i, row in enumerate(rows)}
+    def __init__(self, ids: tuple, make):
+        self._ids = ids
+        self._make = make  # (position, id) -> object
+        self._pos: Optional[dict] = None  # id -> position, built on the first look-up
         self._made: dict = {}
+
+    def _positions(self) -> dict:
+        if self._pos is None:
+            self._pos = dict(zip(self._ids, range(len(self._ids))))
+        return self._pos
 
     def __getitem__(self, key):
         obj = self._made.get(key)
         if obj is None:
-            obj = self._made[key] = self._make(self._rows[self._pos[key]])
+            obj = self._made[key] = self._make(self._positions()[key], key)
         return obj
 
     def __contains__(self, key) -> bool:
-        return key in self._pos
+        return key in self._positions()
 
     def __iter__(self):
-        return iter(self._pos)
+        return iter(self._ids)
 
     def __len__(self) -> int:
-        return len(self._rows)
+        return len(self._ids)
 
     def __reduce__(self):  # pickled (e.g. to a worker) as the plain dict it stands for
         return (dict, (dict(self.items()),))
 
 
 class _Steps(Sequence):
-    """A read-only sequence of steps over stored rows, each step made on first use."""
+    """A read-only sequence of the steps ``start`` to ``stop`` of stored rows, each step made
+    on first use (``made``, by row: shared by the sequences over the same rows)."""
 
-    def __init__(self, rows: list, untils: dict):
+    def __init__(self, rows: _Packed, untils: dict, made: dict, start: int, stop: int):
         self._rows = rows
         self._untils = untils
-        self._made: dict = {}
+        self._made = made
+        self._start = start
+        self._len = stop - start
 
     def __getitem__(self, i):
         if isinstance(i, slice):
-            return tuple(self[j] for j in range(*i.indices(len(self._rows))))
+            return tuple(self[j] for j in range(*i.indices(self._len)))
         if i < 0:
-            i += len(self._rows)
-        obj = self._made.get(i)
+            i += self._len
+        if not 0 <= i < self._len:
+            raise IndexError("step index out of range")
+        k = self._start + i
+        obj = self._made.get(k)
         if obj is None:
-            obj = self._made[i] = _step(self._rows[i], self._untils)
+            obj = self._made[k] = _step(self._rows.row(k), self._untils)
         return obj
 
     def __len__(self) -> int:
-        return len(self._rows)
+        return self._len
 
     def __add__(self, other):
         return tuple(self) + tuple(other)
@@ -237,30 +290,30 @@ def _plain_mission(fields: dict) -> Mission:
 
 
 def _mission_from_rows(rows: tuple, path: str) -> Mission:
+    byteorder, head, zone_ids, zone_rows, cycle_ids, cycle_rows, n_legs, step_rows = rows
+    if byteorder != sys.byteorder:
+        raise ValueError("an entry of another byte order")
     (name, start, speed, origin, detection, timeout_factor, bathymetry, safety, stability,
-     warnings, control_period, zone_rows, cycle_rows, transition_rows) = rows
+     warnings, control_period) = head
+    zones, cycles, steps = _Packed(zone_rows), _Packed(cycle_rows), _Packed(step_rows)
+    if (len(zones), len(cycles)) != (len(zone_ids), len(cycle_ids)) or len(steps) < n_legs:
+        raise ValueError("the tables do not match their ids")
     untils: dict = {}
-    leg_rows = [leg for _, _, legs in cycle_rows for leg in legs]
-    all_steps = _Steps(leg_rows + transition_rows, untils)
-    first_leg = {}
-    n = 0
-    for cid, _, legs in cycle_rows:
-        first_leg[cid] = n
-        n += len(legs)
+    made: dict = {}
+    all_steps = _Steps(steps, untils, made, 0, len(steps))
 
-    def make_zone(row):
-        zid, east, north, cycle, line = row
+    def make_zone(i, zid):
+        east, north, cycle, line = zones.row(i)
         return _make(Zone, {"id": zid, "east": east, "north": north, "cycle": cycle,
                             "line": line})
 
-    def make_cycle(row):
-        cid, line, legs = row
-        k = first_leg[cid]
-        return Cycle(cid, tuple(all_steps[k + i] for i in range(len(legs))), line)
+    def make_cycle(i, cid):
+        line, first, count = cycles.row(i)
+        return Cycle(cid, tuple(all_steps[first + k] for k in range(count)), line)
 
     mission = _CachedMission(
-        name=name, zones=_Rows(zone_rows, make_zone), cycles=_Rows(cycle_rows, make_cycle),
-        transitions=_Steps(transition_rows, untils), start=start, speed=speed,
+        name=name, zones=_Rows(zone_ids, make_zone), cycles=_Rows(cycle_ids, make_cycle),
+        transitions=_Steps(steps, untils, made, n_legs, len(steps)), start=start, speed=speed,
         origin=None if origin is None else tuple(origin), detection=Detection(*detection),
         timeout_factor=timeout_factor, bathymetry=bathymetry,
         safety=Safety(*safety[:3], Errors(*safety[3])),
