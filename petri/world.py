@@ -344,7 +344,7 @@ class _Raster:
             if len(self._kernels) >= 512:
                 self._kernels.clear()
             k, kr, kc = self._kernel_of(polygon)
-            found = self._kernels[key] = (k, kr, kc, _row_spans(k))
+            found = self._kernels[key] = (k, kr, kc, _row_spans(k), _row_spans(k.T))
         return found[:3]
 
     def _spans(self, polygon: np.ndarray) -> tuple:
@@ -384,10 +384,14 @@ class _Raster:
             return out
         cols = np.flatnonzero(mask.any(axis=0))
         r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
-        k, kr, kc, spans = self._spans(polygon)
+        k, kr, kc, spans, column_spans = self._spans(polygon)
         window = mask[r0:r1, c0:c1]
         if spans is not None and window.size * k.size > 40_000:
-            full = _dilate_rows(window, spans, k.shape[1])
+            # one pass a kernel row, or a kernel column when it has fewer (the transpose)
+            if column_spans is not None and k.shape[1] < k.shape[0]:
+                full = _dilate_rows(window.T, column_spans, k.shape[0]).T
+            else:
+                full = _dilate_rows(window, spans, k.shape[1])
         else:
             full = dilate_cells(window, k)
         # full[a, b] is the cell (r0 + kr + a, c0 + kc + b)
@@ -506,19 +510,25 @@ def _hull(points: np.ndarray) -> np.ndarray:
     if len(pts) <= 2:
         return np.array(pts, dtype=float).reshape(-1, 2)
 
-    lower: list = []
-    upper: list = []
-    for p in pts:
-        while len(lower) >= 2 and ((lower[-1][0] - lower[-2][0]) * (p[1] - lower[-2][1])
-                                   - (lower[-1][1] - lower[-2][1]) * (p[0] - lower[-2][0])) <= 0:
-            lower.pop()
-        lower.append(p)
-    for p in reversed(pts):
-        while len(upper) >= 2 and ((upper[-1][0] - upper[-2][0]) * (p[1] - upper[-2][1])
-                                   - (upper[-1][1] - upper[-2][1]) * (p[0] - upper[-2][0])) <= 0:
-            upper.pop()
-        upper.append(p)
+    lower = _chain(pts)
+    upper = _chain(pts[::-1])
     return np.array(lower[:-1] + upper[:-1])
+
+
+def _chain(pts: list) -> list:
+    """One half of Andrew's monotone chain: the points turning left, in order."""
+    out: list = []
+    for p in pts:
+        px, py = p
+        while len(out) >= 2:
+            ox, oy = out[-2]
+            ax, ay = out[-1]
+            if (ax - ox) * (py - oy) - (ay - oy) * (px - ox) <= 0:
+                out.pop()
+            else:
+                break
+        out.append(p)
+    return out
 
 
 def _sum(a: np.ndarray, b: np.ndarray) -> np.ndarray:
