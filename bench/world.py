@@ -56,12 +56,14 @@ def lake_plan() -> tuple:
 
 
 def timed(fn, repeat):
-    best, out = float("inf"), None
+    """(best wall s, best CPU s of this process, the result) over ``repeat`` runs."""
+    best, cpu, out = float("inf"), float("inf"), None
     for _ in range(repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = fn()
         best = min(best, time.perf_counter() - t)
-    return best, out
+        cpu = min(cpu, time.process_time() - c)
+    return best, cpu, out
 
 
 def main(argv=None) -> int:
@@ -73,34 +75,37 @@ def main(argv=None) -> int:
     repeat = 1 if args.quick else 3
     load0 = os.getloadavg()[0]
     rows = []
-    total = 0.0
+    total = total_cpu = 0.0
     for path, query in DEMOS:
         m = load_mission(os.path.join(ROOT, path))
         with Reasoner(m) as r:
             plan = r.query(query)
         bathy = Bathymetry.load(m.bathymetry, origin=m.origin)
         zones = {z: (v.east, v.north) for z, v in m.zones.items()}
-        secs, w = timed(lambda: prove_world(plan, bathy, zones=zones, mission=m), repeat)
+        secs, cpu, w = timed(lambda: prove_world(plan, bathy, zones=zones, mission=m), repeat)
         total += secs
+        total_cpu += cpu
         cells = w.raster.shape[0] * w.raster.shape[1]
         rows.append((f"{os.path.basename(path)}: {query}", f"{len(bathy.x)} x {len(bathy.y)}",
-                     cells, len(plan.steps), len(w.steps), secs, w.status))
+                     cells, len(plan.steps), len(w.steps), secs, cpu, w.status))
     plan, zones = lake_plan()
     for res in ((4.0, 2.0, 1.0) if args.quick else (4.0, 2.0, 1.0, 0.5)):
         bathy = Bathymetry.from_function(lake, (0, -150, 300, 150), res)
-        secs, w = timed(lambda: prove_world(plan, bathy, zones=zones,
-                                            assumptions=Assumptions(speed=1.0)), repeat)
+        secs, cpu, w = timed(lambda: prove_world(plan, bathy, zones=zones,
+                                                 assumptions=Assumptions(speed=1.0)), repeat)
         cells = w.raster.shape[0] * w.raster.shape[1]
         rows.append((f"synthetic lake at {res:g} m: loop sq 2 times",
                      f"{len(bathy.x)} x {len(bathy.y)}", cells, len(plan.steps), len(w.steps),
-                     secs, w.status))
+                     secs, cpu, w.status))
     lines = ["## The proof in the world: time per step against the grid (bench/world.py)", "",
              "| mission and query | grid nodes | raster cells | plan steps | steps proved | "
-             "proof s | ms per step | verdict |", "|---|---|---|---|---|---|---|---|"]
-    for name, grid, cells, n, proved, secs, status in rows:
-        lines.append(f"| {name} | {grid} | {cells:,} | {n} | {proved} | {secs:.2f} | "
+             "proof s | CPU s | ms per step | verdict |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, grid, cells, n, proved, secs, cpu, status in rows:
+        lines.append(f"| {name} | {grid} | {cells:,} | {n} | {proved} | {secs:.2f} | {cpu:.2f} | "
                      f"{1000 * secs / max(proved, 1):.0f} | {status} |")
-    lines += ["", f"The demo's two missions: {total:.2f} s of proof together (target 10 s). "
+    lines += ["", f"The demo's two missions: {total:.2f} s of proof together (target 10 s), "
+              f"{total_cpu:.2f} s of this process's CPU time (what the proof costs whatever the "
+              "load: under load the wall time is that and the wait for a core). "
               f"Measured {datetime.date.today().isoformat()} on {os.cpu_count()} cores "
               f"({platform.python_implementation()} {platform.python_version()}), best of "
               f"{repeat}, the bathymetry loaded before the clock starts; default "
