@@ -3,8 +3,9 @@
 Two kinds of rows, in one run:
 
 - the demo's missions on their own bathymetries (``examples/ty_colo.yaml`` with
-  ``loop small_l 2 times then loop big_l 2 times``, ``examples/bay.yaml`` with ``survey all``),
-  the proof alone (the bathymetry loaded before the clock starts) and its verdict;
+  ``loop small_l 2 times then loop big_l 2 times``, ``examples/bay.yaml`` with ``survey all``,
+  ``examples/shoal.yaml``, the SAFE one, with ``loop shore 2 times``), the proof alone (the
+  bathymetry loaded before the clock starts) and its verdict;
 - a synthetic lake (a slope to a western shore, the bottom of ``tests/test_world.py``) gridded
   at 4, 2, 1 and 0.5 m, proving two laps of a small square cycle: the same plan on ever more
   cells. The proof's cost is that of its Minkowski sums (FFT over the window the set and its
@@ -36,7 +37,8 @@ sys.path.insert(0, os.path.join(ROOT, "bench"))
 from report import write_section  # noqa: E402
 
 DEMOS = [("examples/ty_colo.yaml", "loop small_l 2 times then loop big_l 2 times"),
-         ("examples/bay.yaml", "survey all")]
+         ("examples/bay.yaml", "survey all"),
+         ("examples/shoal.yaml", "loop shore 2 times")]
 
 
 def lake(e, n):
@@ -75,7 +77,7 @@ def main(argv=None) -> int:
     repeat = 1 if args.quick else 3
     load0 = os.getloadavg()[0]
     rows = []
-    total = total_cpu = 0.0
+    total = total_cpu = shoal = shoal_cpu = 0.0
     for path, query in DEMOS:
         m = load_mission(os.path.join(ROOT, path))
         with Reasoner(m) as r:
@@ -83,8 +85,11 @@ def main(argv=None) -> int:
         bathy = Bathymetry.load(m.bathymetry, origin=m.origin)
         zones = {z: (v.east, v.north) for z, v in m.zones.items()}
         secs, cpu, w = timed(lambda: prove_world(plan, bathy, zones=zones, mission=m), repeat)
-        total += secs
-        total_cpu += cpu
+        if path.endswith("shoal.yaml"):
+            shoal, shoal_cpu = secs, cpu
+        else:
+            total += secs
+            total_cpu += cpu
         cells = w.raster.shape[0] * w.raster.shape[1]
         rows.append((f"{os.path.basename(path)}: {query}", f"{len(bathy.x)} x {len(bathy.y)}",
                      cells, len(plan.steps), len(w.steps), secs, cpu, w.status))
@@ -103,9 +108,11 @@ def main(argv=None) -> int:
     for name, grid, cells, n, proved, secs, cpu, status in rows:
         lines.append(f"| {name} | {grid} | {cells:,} | {n} | {proved} | {secs:.2f} | {cpu:.2f} | "
                      f"{1000 * secs / max(proved, 1):.0f} | {status} |")
-    lines += ["", f"The demo's two missions: {total:.2f} s of proof together (target 10 s), "
-              f"{total_cpu:.2f} s of this process's CPU time (what the proof costs whatever the "
-              "load: under load the wall time is that and the wait for a core). "
+    lines += ["", f"The demo's two report-sized missions (ty_colo, bay): {total:.2f} s of proof "
+              f"together (target 10 s), {total_cpu:.2f} s of this process's CPU time (what the "
+              "proof costs whatever the load: under load the wall time is that and the wait for "
+              f"a core); the SAFE shoal mission: {shoal:.2f} s (target 5 s), {shoal_cpu:.2f} s "
+              "of CPU. "
               f"Measured {datetime.date.today().isoformat()} on {os.cpu_count()} cores "
               f"({platform.python_implementation()} {platform.python_version()}), best of "
               f"{repeat}, the bathymetry loaded before the clock starts; default "

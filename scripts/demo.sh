@@ -10,7 +10,7 @@ say() { printf '\n\033[1m$ %s\033[0m\n' "$*"; }
 # validate exits 1 on defects, the proof in the world's included (docs/nets.md): the demo shows
 # them and goes on; a usage or internal error (2, 4) still stops it. The bundled missions are
 # sized like the report's experiment, smaller than the default safety.errors need: their world is
-# UNSAFE (docs/nets.md, "What a safe mission needs").
+# UNSAFE (docs/nets.md, "What a safe mission needs"); examples/shoal.yaml is sized for them: SAFE.
 verdict() { local rc=0; "$@" || rc=$?; [ "$rc" -le 1 ] || exit "$rc"
             [ "$rc" -eq 0 ] || echo "(exit 1: defects, shown above)"; }
 
@@ -48,6 +48,20 @@ $GZ net examples/ty_colo.yaml "$Q" --pnml out/ty_colo.pnml --tina out/ty_colo.ne
 say gozone simulate examples/ty_colo.yaml "\"$Q\"" --plot out/ty_colo.png --log out/ty_colo.csv
 $GZ simulate examples/ty_colo.yaml "$Q" --plot out/ty_colo.png --log out/ty_colo.csv
 
+# What a SAFE mission looks like (examples/shoal.yaml): a cycle across a straight shore, sized
+# for the default errors, its shoreward leg's isobath with some 90 m of shoal beyond it. Its
+# world is SAFE and validate exits 0; then the same flight with a sounder that reads 1.5 m too
+# deep from the first West leg on: the capped timeout stops it on the shoal (exit 1, aborted).
+say gozone validate examples/shoal.yaml "\"loop shore 2 times\"" --plot out/shoal_world.png
+$GZ validate examples/shoal.yaml "loop shore 2 times" --plot out/shoal_world.png
+
+say gozone simulate examples/shoal.yaml "\"loop shore 2 times\"" --plot out/shoal.png
+$GZ simulate examples/shoal.yaml "loop shore 2 times" --plot out/shoal.png
+
+say gozone simulate examples/shoal.yaml "\"loop shore 2 times\"" --fault echosounder-bias@110:1.5 --plot out/shoal_lying.png
+$GZ simulate examples/shoal.yaml "loop shore 2 times" --fault echosounder-bias@110:1.5 \
+    --plot out/shoal_lying.png || [ $? -eq 1 ]
+
 say gozone query examples/bay.yaml "\"visit quay_e, cycle ne then reach dock avoiding cycle c\""
 $GZ query examples/bay.yaml "visit quay_e, cycle ne then reach dock avoiding cycle c" | tail -n 4
 
@@ -71,5 +85,6 @@ verdict $GZ validate out/lake_certified.yaml "survey all 2 times"
 say gozone simulate out/lake_certified.yaml "\"survey all 2 times\"" --plot out/lake.png
 $GZ simulate out/lake_certified.yaml "survey all 2 times" --plot out/lake.png
 
-printf '\nThe simulation plots are %s and %s; the discovery plot is %s\n' \
-    "$(pwd)/out/ty_colo.png" "$(pwd)/out/lake.png" "$(pwd)/out/lake_discover.png"
+printf '\nThe simulation plots are %s, %s and %s; the proof of the SAFE mission is %s;\nthe discovery plot is %s\n' \
+    "$(pwd)/out/ty_colo.png" "$(pwd)/out/shoal.png" "$(pwd)/out/lake.png" \
+    "$(pwd)/out/shoal_world.png" "$(pwd)/out/lake_discover.png"
