@@ -82,8 +82,6 @@ def tina_text(net: MissionNet) -> str:
     """
     net = net.observed()
     for t in net.transitions.values():
-        if t.role == "fault" and not faults:
-            continue
         lo, hi = t.interval
         if lo > hi or lo < 0 or not math.isfinite(lo):
             raise ExportError(f"transition {t.id}: interval [{lo:g}, {hi:g}] is empty or "
