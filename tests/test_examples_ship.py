@@ -177,6 +177,27 @@ def test_the_shoal_mission_validates_sound_and_safe(tmp_path):
         assert main(["validate", str(EXAMPLES / "shoal.yaml"), SHOAL_QUERY]) == 0
     assert "shoal_net: SOUND" in buf.getvalue()
     assert "depth +/-0.1 m: SAFE" in buf.getvalue()
+    # README and docs/nets.md show that output as it is
+    got = buf.getvalue().splitlines()
+    for page in ("README.md", "docs/nets.md"):
+        parts = (ROOT / page).read_text().split(
+            f'$ .venv/bin/gozone validate examples/shoal.yaml "{SHOAL_QUERY}"')[1:]
+        # each command's output: the lines after its own, to the block's end or the next $
+        shown = [p.split("\n", 1)[1].split("```", 1)[0].split("$ ", 1)[0].strip().splitlines()
+                 for p in parts]
+        shown = [lines for lines in shown if lines]
+        assert shown and all(lines == got for lines in shown), (page, shown)
+
+
+def test_the_shoal_mission_is_safe_for_three_laps_too(shoal):
+    from petri.world import mission_world
+    from reasoning import Reasoner
+
+    mission, _, bathy, _ = shoal
+    with Reasoner(mission) as r:
+        plan = r.query("loop shore 3 times")
+    w = mission_world(mission, plan, bathy)
+    assert w.status == "safe" and len(w.steps) == 12, w.text()
 
 
 def test_the_shoal_is_what_makes_it_safe(shoal):
