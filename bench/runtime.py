@@ -5,6 +5,9 @@ Measured side by side in one run, on long missions over the bundled bathymetries
 - **Go-Zone**: the validated mission net run by :class:`gozone_runtime.Supervisor` (guards with
   hysteresis and confirmation, secondary states, timeouts, measured durations) in the loop
   with the kinematic simulator;
+- **Go-Zone supervisor + on-line set**: the same, with the set of possible positions kept on
+  line on the mission's bathymetry (:mod:`gozone_runtime.where`: carried by the commands,
+  contracted by each reading, the plausibility of the readings, ``sensor_inconsistent``);
 - **dict FSM**: the report's kind of automaton (section 3.4.1: a transition is a start state,
   an end state, a boolean function and a function called), as a plain Python dict from state
   to its transitions, built from the same plan: conditions are bare threshold tests on the
@@ -29,6 +32,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
 from gozone_runtime import Command, Supervisor  # noqa: E402
+from gozone_runtime.where import PossiblePositions  # noqa: E402
 from petri.mission_net import build_mission_net  # noqa: E402
 from petri.validate import validate_mission  # noqa: E402
 from reasoning import Reasoner, load_mission  # noqa: E402
@@ -123,11 +127,16 @@ def case(mission_file, query, bathy_file, seed=0):
                             seed=seed, record_every=0)
     t_max = 10.0 + sum(t.interval[1] for t in net.transitions.values() if t.role == "timeout")
     rows = []
+    online = PossiblePositions.of_mission(mission, plan, bathy)
     for name, controller in (("Go-Zone supervisor", Supervisor(net)),
+                             ("Go-Zone supervisor + on-line set", Supervisor(net, where=online)),
                              ("dict FSM (report)", DictFSM(plan, mission.speed))):
         lat, sim_t, wall = fly(controller, vehicle(), period, t_max)
         lat.sort()
         done = controller.done if isinstance(controller, Supervisor) else controller.finished
+        if isinstance(controller, Supervisor) and controller.where is not None:
+            w = controller.where
+            name += f" ({w.count} cells at the end, {w.rejected} of {w.readings} readings refused)"
         rows.append(dict(case=f"{mission_file}: {query}", controller=name, steps=len(lat),
                          p50=lat[len(lat) // 2] / 1e3, p99=lat[int(len(lat) * 0.99)] / 1e3,
                          mean=statistics.fmean(lat) / 1e3, sim=sim_t, wall=wall,

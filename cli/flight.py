@@ -27,7 +27,7 @@ from .loading import folaga_params, load_bathymetry, validated_net
 RIPTIDE_PERIOD = 0.5
 
 __all__ = ["register", "cmd_simulate", "cmd_run", "cmd_replay", "cmd_watchdog",
-           "default_journal", "numbered_journal", "choose_journal",
+           "default_journal", "numbered_journal", "choose_journal", "online_set",
            "start_watchdog", "WatchdogProcess"]
 
 
@@ -210,9 +210,10 @@ def _simulation(args, out, journal=None, resume=False, pace=None):
         pace = 1.0  # watched live: real time unless --realtime says otherwise
     report = None
     try:
+        where = None if resume else online_set(args, mission, plan)
         report = simulate(net, (z.east, z.north), bathy, options, journal=journal,
                           resume=resume, log_path=getattr(args, "log", None), pace=pace,
-                          telemetry=view)
+                          telemetry=view, where=where)
     except BaseException:
         if view is not None:
             _close_view(args, view, None)
@@ -222,6 +223,17 @@ def _simulation(args, out, journal=None, resume=False, pace=None):
         _close_view(args, view, report)
     report.mcap, report.view = mcap, view
     return mission, net, bathy, report
+
+
+def online_set(args, mission, plan):
+    """The set of possible positions the supervisor keeps on line
+    (:class:`gozone_runtime.where.PossiblePositions`) on ``--bathymetry`` or the mission's
+    own; None without one (the supervisor then runs without the plausibility check)."""
+    if getattr(args, "bathymetry", None) is None and (
+            mission.bathymetry is None or not os.path.exists(mission.bathymetry)):
+        return None
+    from gozone_runtime.where import PossiblePositions
+    return PossiblePositions.of_mission(mission, plan, load_bathymetry(args, mission))
 
 
 def _print_simulation(out, report, extra=()):
@@ -470,7 +482,8 @@ def _run_folaga(args, out, journal) -> int:
             raise UsageError(str(exc)) from None
         # the compass is watched too: a silent one aborts (compass_lost)
         sup = (Supervisor.resume(journal, expect=net) if args.resume
-               else Supervisor(net, journal=journal, sensors=("echosounder", "compass")))
+               else Supervisor(net, journal=journal, sensors=("echosounder", "compass"),
+                               where=online_set(args, mission, plan)))
         vehicle.set_state_source(lambda: {**sup.state(), "marking": {sup.place: 1}})
         view.attach(sup)
         first: list = []
@@ -606,7 +619,8 @@ def _run_riptide(args, out, journal) -> int:
         except (OSError, ValueError) as exc:
             raise UsageError(f"cannot reach the Riptide's MOOSDB: {exc}") from None
         sup = (Supervisor.resume(journal, expect=net) if args.resume
-               else Supervisor(net, journal=journal, sensors=("echosounder", "compass")))
+               else Supervisor(net, journal=journal, sensors=("echosounder", "compass"),
+                               where=online_set(args, mission, plan)))
         view.attach(sup)
         first: list = []
 

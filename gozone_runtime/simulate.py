@@ -222,7 +222,7 @@ class SimulationReport:
 def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
              options: Optional[SimOptions] = None, *, journal=None, resume: bool = False,
              t_max: Optional[float] = None, log_path=None,
-             pace: Optional[float] = None, telemetry=None) -> SimulationReport:
+             pace: Optional[float] = None, telemetry=None, where=None) -> SimulationReport:
     """Run ``net`` on a simulated vehicle starting at ``start`` (east, north).
 
     Parameters
@@ -251,6 +251,9 @@ def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
     telemetry : gozone_runtime.telemetry.Telemetry, optional
         Sees every observation with the vehicle's true position (the MCAP log, the live
         view); it is not closed here (the caller ends it with the report).
+    where : gozone_runtime.where.PossiblePositions, optional
+        The set of possible positions the supervisor keeps on line (plausibility of the
+        readings: ``sensor_inconsistent``); not on a resume, whose set is not journaled.
 
     Raises
     ------
@@ -302,7 +305,7 @@ def simulate(net: MissionNet, start: tuple, bathymetry: Bathymetry,
         # The simulator's true time is the host's clock: a clock fault moves only the vehicle's.
         sup = Supervisor(net, journal=journal, sensors=SIM_SENSORS, checkpoint=checkpoint,
                          meta={"simulation": sim_meta(options, bathymetry)},
-                         monotonic=lambda: vehicle.t)
+                         monotonic=lambda: vehicle.t, where=where)
     seen = [len(sup.fired)]
     trace = None
     if (log_path is not None and hasattr(vehicle, "command_trace") and not resume

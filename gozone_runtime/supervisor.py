@@ -24,7 +24,7 @@ then (the earliest due first; at the same instant arrivals and armings before ti
 before faults), and returns the command of the last firing. ``done`` and ``abort`` end it; the
 command then stays ``done`` (stop) or ``abort`` (stop, surface) and :attr:`abort_reason` says why
 (``timeout``, ``echosounder_lost``, ``compass_lost``, ``shallow``, ``max_duration``,
-``clock_stopped``, ``clock_invalid``): the part that failed; ``operator`` when
+``clock_stopped``, ``clock_invalid``, ``sensor_inconsistent``): the part that failed; ``operator`` when
 :meth:`Supervisor.request_abort` asked for it (the station's Abort button, a Foxglove client).
 
 Clocks. Mission time starts at the first observation and advances by the difference between
@@ -57,8 +57,12 @@ on the bottom's track, given how fast the bottom can change under the vehicle; a
 0 m is no measurement) reach the isobath detectors and the shallow-water count: a spike
 confirms nothing. The readings held back at the start, before the first track, count once
 readings agreeing with them start it, in their order, at that observation; one taken before the
-last firing counts for the shallow water only. A sensor that is stuck or lies is for the bathymetry to catch (capped
-timeouts, plausibility of the position set). Water shallower than ``safety.min_depth``, confirmed by ``detection.confirm`` readings,
+last firing counts for the shallow water only. A sensor that is stuck or lies is for the
+bathymetry to catch: the capped timeouts, and, given the mission's bathymetry (``where``, a
+:class:`~gozone_runtime.where.PossiblePositions`), the set of possible positions kept on line:
+a reading no possible position explains reaches no isobath detector (the shallow-water count
+still sees it), and ``confirm`` of them in a row abort ``sensor_inconsistent``. The set is
+lost (plausibility stops, event ``where_lost``) under manual control. Water shallower than ``safety.min_depth``, confirmed by ``detection.confirm`` readings,
 fires the shallow fault; mission time beyond ``safety.max_duration`` the endurance fault. The
 faults are transitions of the net, from every step place.
 
@@ -222,6 +226,13 @@ class Supervisor:
         How fast the true water depth can change under the vehicle, m/s (the bottom's slope
         bound times the speed; default 0.25 m/s per m/s of the net's fastest speed, at least
         0.25): the plausibility of the echosounder's readings (:class:`SpikeFilter`).
+    where : gozone_runtime.where.PossiblePositions, optional
+        The set of possible positions on the mission's bathymetry, carried by the commands and
+        contracted by the readings: readings it cannot explain are ``sensor_inconsistent``.
+        Its summary goes into :meth:`state` and into the journal (``where`` records, at each
+        firing and every ``where_every`` s).
+    where_every : float
+        s of mission time between two ``where`` records of the journal without a firing.
 
     Attributes
     ----------
@@ -250,7 +261,7 @@ class Supervisor:
                  meta: Optional[dict] = None, checkpoint: Optional[Callable[[], dict]] = None,
                  max_gap: Optional[float] = None,
                  monotonic: Optional[Callable[[], float]] = None, min_clock_rate: float = 0.5,
-                 depth_rate: Optional[float] = None):
+                 depth_rate: Optional[float] = None, where=None, where_every: float = 30.0):
         sensors = tuple(sensors)
         check_runnable(net, sensors)
         self.net = net
@@ -302,6 +313,9 @@ class Supervisor:
             speeds.append(getattr(net.initial_action, "speed", 0.0) or 0.0)
             depth_rate = 0.25 * max(1.0, max(speeds))
         self._spikes = SpikeFilter(base=0.15, rate=float(depth_rate), need=3, window=9)
+        self.where = where
+        self.where_every = float(where_every)
+        self._where_logged: Optional[float] = None
         self._unset_reported: set[str] = set()
         # An operator's abort (the station's button, a Foxglove service) asked from another
         # thread: a plain assignment, taken by the next step().
@@ -364,7 +378,8 @@ class Supervisor:
                 "measured": dict(self.measured),
                 "last_firing": self.fired[-1] if self.fired else None,
                 "command": {"heading": c.heading, "speed": c.speed, "done": c.done,
-                            "abort": c.abort}}
+                            "abort": c.abort},
+                "where": self.where.summary() if self.where is not None else None}
 
     # --- the net's semantics ------------------------------------------------------------
     def _is_enabled(self, t, marking) -> bool:
@@ -587,6 +602,8 @@ class Supervisor:
             self.started = True
             for w in self._watch.values():
                 w.grace(self.time)
+        host_before = self._host_last
+        doubt = self._clock_fault is not None or not valid
         failed = self._check_clock(valid)
         if failed is not None:
             self.time += dt
@@ -598,6 +615,11 @@ class Supervisor:
                 self.time += dt
                 self.paused = True
                 self._log({"kind": "pause", "t": obs_t, "time": self.time})
+                if self.where is not None and not self.where.lost:
+                    self.where.forget("manual control")
+                    self._event("where_lost", "under manual control the vehicle goes where it "
+                                "is driven: the possible positions are no longer known, "
+                                "plausibility stops")
             else:
                 self.paused_total += dt
             return self._command
@@ -608,6 +630,13 @@ class Supervisor:
                        "paused_total": self.paused_total})
             dt = 0.0
         self.time += dt
+        where = self.where
+        if where is not None and not first:
+            # the vehicle flew the command in force; a clock in doubt: as long as the host's
+            longest = dt
+            if doubt and host_before is not None:
+                longest = max(dt, self._host_last - host_before)
+            where.move(dt, longest)
         if self._abort_request is not None and self._operator_abort(obs_t):
             return self._command
         if not valid:  # the readings are lost with the clock: the clock's fault, not theirs
@@ -628,15 +657,41 @@ class Supervisor:
             self._watch["compass"].feed(self.time, heading, obs.heading_stamp)
         # A held reading from before the last firing was taken under another marking: the
         # shallow-water count has it, the detectors of the steps marked now do not.
+        n = len(self.fired)
         for at, depth in readings:
             shallow = self._shallow.feed(depth)
             if at < self.time and self.fired and at <= self.fired[-1]["time"]:
                 depth = None
+            if where is not None and valid:
+                # a reading no possible position explains confirms no isobath (the shallow
+                # count saw it: shallow water is an abort whoever is right); the set is carried
+                # to now, so a reading held back from earlier is not its to judge
+                if not where.reading(self.time, depth if at >= self.time else None):
+                    depth = None
+                if where.inconsistent is not None:
+                    self.halt("sensor_inconsistent", where.inconsistent, obs_t)
+                    self._log_where(obs_t)
+                    return self._command
             holds = self._sense(depth, valid)
             self._run(holds, shallow, obs_t, valid)
             if self.finished:
                 break
+        if where is not None:
+            c = self._command
+            if not c.done and not c.abort:
+                where.command(c.heading, c.speed)
+            if (len(self.fired) != n or self._where_logged is None
+                    or self.time - self._where_logged >= self.where_every):
+                self._log_where(obs_t)
         return self._command
+
+    def _log_where(self, obs_t) -> None:
+        """A compact ``where`` record into the journal: the set's extent and cell count (no
+        ``t`` nor ``time`` keys: a resume reads its clocks from the firings)."""
+        self._where_logged = self.time
+        if self._journal is not None:
+            self._log({"kind": "where", "at": obs_t, "mission_time": self.time,
+                       **self.where.summary()})
 
     def request_abort(self, reason: str = "operator", message: str = "") -> None:
         """Ask for the net's abort at the next observation (safe to call from any thread).

@@ -9,7 +9,9 @@ Every sink gets the same messages on the same channels:
 channel                message
 =====================  ==========================================================================
 /gozone/state          t, time, step, from, to, place, marking, commanded heading and speed,
-                       status (running, paused, done, aborted), abort_reason, the step's until
+                       status (running, paused, done, aborted), abort_reason, the step's until,
+                       where (the set of possible positions the supervisor keeps on line:
+                       extent, cells; null without a bathymetry)
 /gozone/observation    t, depth, heading, manual, the readings' own stamps (the vehicle's sample
                        numbers, when it has them), which readings were fresh (present, and a
                        new sample: a new stamp, or new by the transport when there is none),
@@ -60,7 +62,10 @@ SCHEMAS = {
         "heading": _NUM, "speed": {"type": "number"},
         "status": {"enum": ["running", "paused", "done", "aborted"]},
         "abort_reason": _STR, "until": {"type": ["object", "null"]},
-        "last_firing": {"type": ["object", "null"]}},
+        "last_firing": {"type": ["object", "null"]},
+        "where": {"type": ["object", "null"], "properties": {
+            "extent": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}},
+            "cells": {"type": "integer"}}}},
         ["t", "time", "step", "place", "marking", "heading", "speed", "status"]),
     "/gozone/observation": _schema("gozone.Observation", {
         "t": _NUM, "depth": _NUM, "heading": _NUM, "manual": _BOOL,
@@ -287,6 +292,7 @@ class Telemetry:
         c = supervisor.command
         step = supervisor.step_number
         info = self._steps.get(step, {})
+        where = getattr(supervisor, "where", None)  # the set kept on line: where it can be
         place = self.net.places.get(supervisor.place)
         if supervisor.done:
             status = "done"
@@ -301,7 +307,8 @@ class Telemetry:
                 "marking": {p: n for p, n in supervisor.marking.items() if n},
                 "heading": _num(c.heading), "speed": float(c.speed), "status": status,
                 "abort_reason": supervisor.abort_reason, "until": info.get("until"),
-                "last_firing": supervisor.fired[-1] if supervisor.fired else None}
+                "last_firing": supervisor.fired[-1] if supervisor.fired else None,
+                "where": where.summary() if where is not None else None}
 
     def end(self, status: str, cause: Optional[str] = None, report: Optional[dict] = None,
             supervisor=None) -> None:
