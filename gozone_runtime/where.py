@@ -128,8 +128,8 @@ class PossiblePositions:
         self._boxes: dict = {}
         h = 0.0 if heading is None else float(heading)
         self._psi = h
-        self._arc = (h, h)
-        self._turn_end = -math.inf
+        self._arc = (h, h)  # the headings the vehicle may steer, from the last command's turn
+        self._turn_start = self._turn_end = -math.inf
         v = a.speed if speed is None else float(speed)
         self._band = (v * (1 - a.speed_error), v * (1 + a.speed_error))
         self._speed = v
@@ -157,7 +157,7 @@ class PossiblePositions:
         self._fast_until = -math.inf
         a, t = self.a, self.time
         if heading is not None and math.isfinite(heading):
-            lo, hi = self._arc if t < self._turn_end else (self._psi, self._psi)
+            lo, hi = self._arc_at(t)
             mid = (lo + hi) / 2
             psi = mid + (float(heading) - mid + 180.0) % 360.0 - 180.0
             if abs((psi - self._psi + 180.0) % 360.0 - 180.0) > 1e-9:  # a new heading
@@ -167,6 +167,7 @@ class PossiblePositions:
                 turned = max(psi - lo, hi - psi)
                 if turned > 1e-9:
                     self._arc = (lo, hi)
+                    self._turn_start = t
                     self._turn_end = t + a.control_period + turned / a.turn_rate
             self._psi = psi
         if speed is not None and math.isfinite(speed) and abs(speed - self._speed) > 1e-9:
@@ -203,12 +204,29 @@ class PossiblePositions:
         self.time = t0 + dt
         self._since += longest
         # until the next change of the heading's arc or the speed's band, the phase holds
-        self._fast_until = min([c for c in (self._turn_end, self._band_end) if c > t1],
-                               default=math.inf)
+        self._fast_until = (t1 if t1 < self._turn_end else
+                            min([c for c in (self._band_end,) if c > t1], default=math.inf))
+
+    def _arc_at(self, t: float) -> tuple:
+        """The headings the vehicle may steer from ``t`` on (unwrapped degrees): in a turn,
+        each heading of the arc it may have held has come toward the command by the turn rate
+        since a control period after the command, not past it."""
+        psi = self._psi
+        if t >= self._turn_end:
+            return (psi, psi)
+        lo, hi = self._arc
+        if hi - lo >= 360.0 - 1e-9:  # either way round: anywhere until the turn is over
+            return (lo, hi)
+        g = max(0.0, t - self._turn_start - self.a.control_period) * self.a.turn_rate
+        return (min(psi, lo + g), max(psi, hi - g))
 
     def _key(self, t: float) -> tuple:
         eh = self.a.heading_error
-        lo, hi = self._arc if t < self._turn_end else (self._psi, self._psi)
+        lo, hi = self._arc_at(t)
+        if t < self._turn_end:  # whole degrees outward: a turn's phases merge, are cached
+            lo, hi = math.floor(lo - 1e-9), math.ceil(hi + 1e-9)
+        turns = 360.0 * math.floor(lo / 360.0)
+        lo, hi = lo - turns, hi - turns
         vlo, vhi = self._band if t < self._band_end else self._steady_band()
         return (round(lo - eh, 6), round(hi + eh, 6), round(vlo, 6), round(vhi, 6))
 
