@@ -686,7 +686,8 @@ def cmd_replay(args, out) -> int:
     view = _open_view(args, out, mission, plan, net, None, args.mcap, None)
     report = None
     try:
-        report = replay(net, args.bag, topics=topics, tolerance=args.tolerance, telemetry=view)
+        report = replay(net, args.bag, topics=topics, tolerance=args.tolerance, telemetry=view,
+                        where=online_set(args, mission, plan))
     finally:
         if view is not None:
             _close_view(args, view, report)

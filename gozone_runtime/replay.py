@@ -137,8 +137,10 @@ def is_mcap(path) -> bool:
 
 
 def replay_mcap(net: MissionNet, path, *, tolerance: float = 1.0,
-                telemetry=None) -> ReplayReport:
-    """Run ``net``'s supervisor on the observations of a Go-Zone MCAP log.
+                telemetry=None, where=None) -> ReplayReport:
+    """Run ``net``'s supervisor on the observations of a Go-Zone MCAP log (with ``where``, a
+    fresh :class:`~gozone_runtime.where.PossiblePositions`, the set kept on line as the run
+    kept it: its readings refused and its ``sensor_inconsistent`` come again).
 
     Raises
     ------
@@ -162,7 +164,7 @@ def replay_mcap(net: MissionNet, path, *, tolerance: float = 1.0,
     except (KeyError, ValueError, TypeError):
         sensors = ("echosounder", "compass") if any(o.get("heading") is not None
                                                     for o in observations) else ("echosounder",)
-    sup = Supervisor(net, sensors=sensors)
+    sup = Supervisor(net, sensors=sensors, where=where)
     if telemetry is not None:
         telemetry.attach(sup)
     recorded = [{"t": e.get("t"), "transition": e.get("transition"), "step": e.get("step")}
@@ -198,7 +200,7 @@ def replay_mcap(net: MissionNet, path, *, tolerance: float = 1.0,
 
 
 def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
-           tolerance: float = 1.0, telemetry=None) -> ReplayReport:
+           tolerance: float = 1.0, telemetry=None, where=None) -> ReplayReport:
     """Run ``net``'s supervisor on the sensor readings of ``bag``.
 
     Parameters
@@ -213,6 +215,8 @@ def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
         Seconds by which a firing may differ from the recorded one before it is reported.
     telemetry : Telemetry, optional
         Sees each replayed observation (``replay --mcap``).
+    where : gozone_runtime.where.PossiblePositions, optional
+        A fresh set of possible positions for the supervisor to keep on line, as the run did.
 
     Raises
     ------
@@ -221,7 +225,7 @@ def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
         topics it holds).
     """
     if is_mcap(bag):
-        return replay_mcap(net, bag, tolerance=tolerance, telemetry=telemetry)
+        return replay_mcap(net, bag, tolerance=tolerance, telemetry=telemetry, where=where)
     topics = {**DEFAULT_TOPICS, **(topics or {})}
     held = _bag_topics(bag)
     exact = held.get(topics["observation"], (None, 0))[1] > 0
@@ -231,7 +235,7 @@ def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
     compass = held.get(topics["heading"], (None, 0))[1] > 0
     recorded_at = [0.0]  # the recorder's clock is the host's: the vehicle's is held to it
     sup = Supervisor(net, sensors=("echosounder", "compass") if compass else ("echosounder",),
-                     monotonic=lambda: recorded_at[0])
+                     monotonic=lambda: recorded_at[0], where=where)
     if telemetry is not None:
         telemetry.attach(sup)
     heading: Optional[float] = None  # the latest heading not yet handed to the supervisor

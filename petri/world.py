@@ -407,53 +407,26 @@ class _Raster:
 def dilate_cells(window: np.ndarray, kernel: np.ndarray) -> np.ndarray:
     """The full dilation of a window of cells by a kernel of cell offsets (both boolean):
     ``out[a, b]`` holds when some ``window[a - i, b - j]`` and ``kernel[i, j]`` do, ``out``
-    being ``window.shape + kernel.shape - 1``. The kernel is cut into runs of offsets along
-    its shorter side (a convex polygon's kernel: one run a line), each run a difference of
-    the window's running sums; few cells are copied one by one. The proof's dilation
-    (:meth:`_Raster.dilate`) and the supervisor's on-line set (:mod:`gozone_runtime.where`)
-    share it."""
+    being ``window.shape + kernel.shape - 1``. A few cells are copied one by one; a kernel
+    whose rows are runs (a convex polygon's) goes by :func:`_dilate_rows`; else one shifted
+    copy of the window per offset. The proof's dilation (:meth:`_Raster.dilate`) and the
+    supervisor's on-line set (:mod:`gozone_runtime.where`) share it."""
     k = kernel
-    if k.shape[0] > k.shape[1]:  # lines along the kernel's longer side: fewer of them
-        return dilate_cells(window.T, k.T).T
     H, W = window.shape
     kh, kw = k.shape
+    if np.count_nonzero(window) > 8 and k.any():
+        spans = _row_spans(k)
+        if spans is not None:
+            return _dilate_rows(window, spans, kw)
     full = np.zeros((H + kh - 1, W + kw - 1), dtype=bool)
     cells = np.nonzero(window)
-    if len(cells[0]) <= 8:
+    offsets = np.nonzero(k)
+    if len(cells[0]) <= len(offsets[0]):
         for a, b in zip(*cells):
             full[a:a + kh, b:b + kw] |= k
-        return full
-    runs = []  # per kernel line: its runs of offsets (start, end)
-    for i in range(kh):
-        row = np.flatnonzero(k[i])
-        if len(row):
-            breaks = np.flatnonzero(np.diff(row) > 1)
-            runs.append((i, tuple(zip(np.concatenate([row[:1], row[breaks + 1]]).tolist(),
-                                      np.concatenate([row[breaks], row[-1:]]).tolist()))))
-    distinct = {r for _, r in runs}
-    if int(k.sum()) <= 4 + 3 * sum(len(r) for r in distinct) + len(runs):
-        h, w = window.shape
-        for i, j in zip(*np.nonzero(k)):  # one shifted copy of the window per offset
-            full[i:i + h, j:j + w] |= window
-        return full
-    # running sums along the lines, held flat beyond both ends: a run [j0, j1] of line i
-    # gives out[i + r, x] = any window[r, x - j1 .. x - j0], a difference of two sums
-    sums = np.empty((H, W + 2 * kw + 1), dtype=np.int32)
-    sums[:, :kw + 1] = 0
-    np.cumsum(window, axis=1, out=sums[:, kw + 1:kw + 1 + W])
-    sums[:, kw + 1 + W:] = sums[:, kw + W:kw + W + 1]
-    n = W + kw - 1
-    done: dict = {}
-    for i, r in runs:
-        line = done.get(r)
-        if line is None:
-            line = None
-            for j0, j1 in r:  # sums[x + 1 - j0] - sums[x - j1], shifted by kw
-                part = (sums[:, kw + 1 - j0:kw + 1 - j0 + n]
-                        - sums[:, kw - j1:kw - j1 + n]) > 0
-                line = part if line is None else (line | part)
-            done[r] = line
-        full[i:i + H] |= line
+    else:
+        for i, j in zip(*offsets):
+            full[i:i + H, j:j + W] |= window
     return full
 
 
