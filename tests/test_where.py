@@ -329,3 +329,23 @@ def test_the_journal_keeps_where_it_can_be_and_still_resumes(shore_mission, tmp_
     live = Supervisor(net, where=PossiblePositions.of_mission(mission, plan, bathy))
     state = live.state()["where"]
     assert state["cells"] > 0 and len(state["extent"]) == 2
+
+
+def test_a_logged_run_replays_its_sensor_inconsistent(shore_mission, tmp_path):
+    """The MCAP log of a run with a lying sounder replays to the same firings and the same
+    abort when the replay keeps the set too (as gozone replay does)."""
+    from gozone_runtime.replay import replay
+    from gozone_runtime.view import open_view
+    mission, plan, net, bathy = shore_mission
+    z = mission.zones[plan.start]
+    log = tmp_path / "liar.mcap"
+    tele = open_view(net, plan, mission, mcap_path=log)
+    rep = simulate(net, (z.east, z.north), bathy,
+                   SimOptions(seed=2, faults=("echosounder-bias@20:1.5",)), telemetry=tele,
+                   where=PossiblePositions.of_mission(mission, plan, bathy))
+    tele.end(rep.status, rep.cause)
+    assert rep.cause == "sensor_inconsistent"
+    r = replay(net, log, where=PossiblePositions.of_mission(mission, plan, bathy))
+    assert r.status == "aborted" and r.cause == "sensor_inconsistent", (r.status, r.cause)
+    assert [(f["transition"], f["time"]) for f in r.fired] == \
+        [(f["transition"], f["time"]) for f in rep.fired]
