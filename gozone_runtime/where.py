@@ -13,12 +13,14 @@ bound): :meth:`PossiblePositions.inconsistent` says so, and the supervisor abort
 Representation. A window of the proof's raster (:class:`petri.world.CellRaster`) around the set's
 bounding box, so the cost follows the set's size, not the grid's. The motion since the last
 *anchor* is kept as a few phases (a convex set of velocities and a duration each); every
-``every`` seconds (a few cells of travel) the anchor moves on: the anchored cells are dilated by
-the exact Minkowski sum of the phases (rounded outward to cells once per anchor, not once per
-observation), and contracted by the reading of that moment. The readings in between are checked
-against the cells swept since the anchor; each reading is also checked at once against the depth
-range of every cell the vehicle could reach before the next anchor, whatever its heading (a cheap
-test, so that an impossible reading never reaches the isobath detectors).
+``every`` seconds (:data:`ANCHOR_CELLS` cells of travel, at most 30 s) the anchor moves on: the
+anchored cells are dilated by the exact Minkowski sum of the phases (rounded outward to cells
+once per anchor, not once per observation) and contracted by :data:`SAMPLES` readings of the
+interval, each carried to the anchor by the motion since it (one dilation of the cells that
+explain it). Every reading is also checked at once against the depth range of the box the
+vehicle may reach before the next refresh of that test, whatever its heading (a cheap test, so
+that an impossible reading never reaches the isobath detectors). The inconsistent readings in a
+row are those the cheap test refused and the samples no reachable cell explains.
 
 A reading is taken as up to ``latency`` seconds old: a cell's depth range is widened to its
 neighbours within ``latency`` of travel. Unknown cells explain any reading.
@@ -50,12 +52,14 @@ import numpy as np
 from petri.world import (Assumptions, CellRaster, convex_hull, dilate_cells, disc_polygon,
                          minkowski_sum, velocity_polygon)
 
-__all__ = ["PossiblePositions", "ANCHOR_CELLS", "SAMPLES"]
+__all__ = ["PossiblePositions", "ANCHOR_CELLS", "SAMPLES", "TURN_STEP"]
 
 #: cells of travel between two anchors (each anchor rounds the set outward by a cell)
 ANCHOR_CELLS = 24.0
 #: readings an anchor interval that contract the set (each carried to the anchor)
 SAMPLES = 5
+#: deg: a turn's arc of headings is rounded outward to multiples of this (fewer phases)
+TURN_STEP = 5.0
 _ZERO = np.zeros((1, 2))
 
 
@@ -223,8 +227,9 @@ class PossiblePositions:
     def _key(self, t: float) -> tuple:
         eh = self.a.heading_error
         lo, hi = self._arc_at(t)
-        if t < self._turn_end:  # whole degrees outward: a turn's phases merge, are cached
-            lo, hi = math.floor(lo - 1e-9), math.ceil(hi + 1e-9)
+        if t < self._turn_end:  # TURN_STEP degrees outward: a turn's phases merge, cached
+            lo = TURN_STEP * math.floor(lo / TURN_STEP - 1e-9)
+            hi = TURN_STEP * math.ceil(hi / TURN_STEP + 1e-9)
         turns = 360.0 * math.floor(lo / 360.0)
         lo, hi = lo - turns, hi - turns
         vlo, vhi = self._band if t < self._band_end else self._steady_band()
@@ -293,82 +298,76 @@ class PossiblePositions:
                                                                            - shortest)])))
         return piece
 
-    def _motion(self, phases=None, swept: bool = False) -> tuple:
-        """(the displacement over ``phases`` (default: since the anchor), with ``swept`` the
-        displacements at any moment in between, else None): convex polygons."""
-        moves = [_ZERO]
+    def _motion(self, phases=None) -> tuple:
+        """(the displacement over ``phases`` (default: since the anchor), a convex polygon,
+        and None)."""
         total = None
         for key, shortest, longest in (self._phases if phases is None else phases):
             piece = self._piece(key, shortest, longest)
             total = piece if total is None else minkowski_sum(total, piece)
-            moves.append(total)
-        if total is None:
-            total = _ZERO
-        return total, (convex_hull(np.vstack(moves)) if swept else None)
+        return (_ZERO if total is None else total), None
 
     def _motion_box(self) -> tuple:
-        """(lower, upper) corners of the box of the displacement since the anchor (the box of
-        a Minkowski sum is the sum of the boxes)."""
-        lo, hi = np.zeros(2), np.zeros(2)
+        """(east0, north0, east1, north1): the box of the displacement since the anchor (the
+        box of a Minkowski sum is the sum of the boxes)."""
+        e0 = n0 = e1 = n1 = 0.0
         for key, shortest, longest in self._phases:
-            vlo, vhi = self._velocity_box(key)
-            lo += np.minimum(vlo * shortest, vlo * longest)
-            hi += np.maximum(vhi * shortest, vhi * longest)
-        return lo, hi
-
-    def _velocity_box(self, key: tuple) -> tuple:
-        box = self._boxes.get(key)
-        if box is None:
-            v = self._velocity(key)
-            box = self._boxes[key] = (v.min(axis=0), v.max(axis=0))
-        return box
+            box = self._boxes.get(key)
+            if box is None:
+                v = self._velocity(key)
+                box = self._boxes[key] = (*v.min(axis=0).tolist(), *v.max(axis=0).tolist())
+            a, b, c, d = box
+            e0 += min(a * shortest, a * longest)
+            n0 += min(b * shortest, b * longest)
+            e1 += max(c * shortest, c * longest)
+            n1 += max(d * shortest, d * longest)
+        return e0, n0, e1, n1
 
     def anchor(self) -> None:
         """Carry the anchored cells to now and contract them by the samples since the last
-        anchor (each carried to now: rounded once); check every reading since against the
-        cells swept in between."""
+        anchor, each carried to now (rounded once): a sample no cell reachable now comes from
+        is inconsistent."""
         if self.lost:
             return
-        total, swept = self._motion(swept=True)
-        pending = self._pending  # [depth, refused by the cheap test, (refused now)]
+        phases = self._phases
+        suffix = [None] * (len(phases) + 1)  # the motion over phases i.. (None: none)
+        for i in range(len(phases) - 1, -1, -1):
+            piece = self._piece(*phases[i])
+            suffix[i] = piece if suffix[i + 1] is None else minkowski_sum(piece, suffix[i + 1])
+        total = _ZERO if suffix[0] is None else suffix[0]
+        pending = self._pending  # [depth, refused by the cheap test]
         cells, r0, c0 = self._dilate(total)
+        verdict: dict = {}
         for depth, index, n, (shortest, longest) in self._samples:
             # the motion from the sample to now: the rest of its phase, and the later ones
-            rest = [list(p) for p in self._phases[max(0, n - 1):]]
-            if rest and n > 0:
-                rest[0][1] -= shortest
-                rest[0][2] -= longest
-            explains = self._explaining(depth, self._motion(rest)[0], cells.shape, r0, c0)
-            keep = cells & explains
-            if keep.any():
+            rest = suffix[n] if n < len(suffix) else None
+            if n > 0:
+                key, s1, l1 = phases[n - 1]
+                if l1 - longest > 1e-12:
+                    piece = self._piece(key, s1 - shortest, l1 - longest)
+                    rest = piece if rest is None else minkowski_sum(piece, rest)
+            rest = _ZERO if rest is None else rest
+            keep = cells & self._explaining(depth, rest, cells.shape, r0, c0)
+            verdict[index] = bool(keep.any())
+            if verdict[index]:
                 cells = keep
-            else:
-                pending[index].append(False)  # no cell reachable now comes from one that
-        explained = None
-        if any(not p[1] for p in pending):    # explains it
-            sw, sr, sc = self._dilate(swept)
-            lo = self._lo[sr:sr + sw.shape[0], sc:sc + sw.shape[1]][sw]
-            hi = self._hi[sr:sr + sw.shape[0], sc:sc + sw.shape[1]][sw]
-            # a reading is explained when some cell's [lo, hi] holds it: the cells sorted by
-            # lo, the highest hi among those whose lo is below the reading
-            order = np.argsort(lo, kind="stable")
-            lo, top = lo[order], np.maximum.accumulate(hi[order])
-            d = np.array([p[0] for p in pending])
-            k = np.searchsorted(lo, d, side="right") - 1
-            explained = (k >= 0) & (top[np.maximum(k, 0)] >= d)
+        # inconsistent in a row: the cheap test's refusals and the samples' verdicts (the
+        # readings in between, past the cheap test, were not tested further)
         streak = self._streak
-        for i, p in enumerate(pending):
-            d = p[0]
-            if p[1]:  # refused by the cheap test, counted then
+        for i, (depth, refused) in enumerate(pending):
+            if refused:  # counted then
                 streak += 1
-            elif len(p) > 2 or not explained[i]:
+            elif i in verdict:
+                if verdict[i]:
+                    streak = 0
+                    continue
                 self.rejected += 1
                 streak += 1
             else:
-                streak = 0
                 continue
             if streak >= self.confirm:
-                self._say(d, streak, "the cells the vehicle may have crossed")
+                self._say(depth, streak, "the cells the vehicle may reach from the cells that "
+                          "explain the readings before")
         self._streak = streak
         self._set(cells, r0, c0)
         self._anchor_time = self.time
@@ -444,9 +443,9 @@ class PossiblePositions:
         vmax = max(self._band[1], self._steady_band()[1])
         step = self.every / SAMPLES
         self._quick_until = self._since + step
-        mlo, mhi = self._motion_box()
+        e0, n0, e1, n1 = self._motion_box()
         reach = (vmax + a.current) * (step + a.control_period)
-        (mx0, my0), (mx1, my1) = mlo - reach, mhi + reach
+        mx0, my0, mx1, my1 = e0 - reach, n0 - reach, e1 + reach, n1 + reach
         dx, dy = r.cell
         h, w = self._cells.shape
         R, C = r.shape
