@@ -161,6 +161,7 @@ def main(argv=None):
                     help="benchmarks page whose section to write ('' to write nothing)")
     args = ap.parse_args(argv)
     rows = []
+    load0 = os.getloadavg()[0]
     rows += case("ty_colo.yaml", f"loop small_l {args.laps} times", "ty_colo_bathy.xyz")
     rows += case("bay.yaml", f"survey all {max(1, args.laps // 10)} times", "bay_bathy.xyz")
     out = table(rows)
@@ -168,7 +169,14 @@ def main(argv=None):
     note = (f"Measured {time.strftime('%Y-%m-%d')} on {os.cpu_count()} cores, kinematic "
             "simulator at dt = 0.1 s, one observation per echosounder ping (5 Hz), no journal. "
             "The dict FSM has no confirmation, hysteresis or timeout: it is the floor of what a "
-            "controller costs, not a peer in robustness.")
+            "controller costs, not a peer in robustness. The on-line set (gozone_runtime/where.py, "
+            "as gozone simulate and run fly) is carried by every command, contracted by five "
+            "readings an anchor (24 cells of travel, at most 30 s) and checks every reading; "
+            "its cost follows the set's size, which grows with the errors (the cells at the end "
+            f"in its row). Load average {load0:.1f} when the run began and "
+            f"{os.getloadavg()[0]:.1f} at its end, on {os.cpu_count()} cores shared with other "
+            "work: the supervisor's rows run slower than on a quiet machine, the ratio between "
+            "them is the figure to read.")
     if args.out:
         sys.path.insert(0, HERE)
         from report import write_section

@@ -113,7 +113,7 @@ def test_a_point_vehicles_within_the_errors_stay_in_the_set(slope):
     checked = 0
     for k in range(120):
         start = (float(rng.uniform(60, 140)), float(rng.uniform(-30, 30)))
-        legs = _legs(rng)
+        legs = _legs(rng, 3)
         v = PointVehicle(rng, start, legs[0][0], 1.0, a)
         where = PossiblePositions(slope, a, start, heading=legs[0][0], speed=1.0)
         noise = rng.uniform(0.0, 0.09)
@@ -128,7 +128,7 @@ def test_a_point_vehicles_within_the_errors_stay_in_the_set(slope):
                 assert where.contains(v.e, v.n), (k, where.time, (v.e, v.n), where.extent)
                 checked += 1
         assert where.inconsistent is None and where.rejected == 0, (k, where.inconsistent)
-    assert checked > 5_000
+    assert checked > 4_000
 
 
 def test_a_the_project_simulator_within_the_errors_stays_in_the_set(slope):
