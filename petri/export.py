@@ -101,8 +101,6 @@ def tina_text(net: MissionNet) -> str:
     for p in net.places.values():
         lines.append(f"pl {_tina_name(p.id)}" + (f" ({p.tokens})" if p.tokens else ""))
     for t in net.transitions.values():
-        if t.role == "fault" and not faults:
-            continue
         lo, hi = t.interval
         a = math.floor(lo * f + 1e-9) if rounded else round(lo * f)
         if math.isinf(hi):
