@@ -14,7 +14,7 @@ import sys
 
 from .common import (EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, EXIT_TERMINATED, EXIT_USAGE,
                      Progress, Terminated, UsageError, add_executor_options, interrupted_code,
-                     pair, positive_int)
+                     pair, positive_int, write_plot)
 from .loading import load_bathymetry, validated_net
 
 
@@ -307,11 +307,7 @@ def cmd_campaign(args, out) -> int:
         extra.append(f"rows: {args.output}")
     if args.plot:
         from campaign.plot import plot_campaign
-        try:
-            plot_campaign(args.plot, mission, setup, rows, summary)
-        except OSError as exc:
-            raise UsageError(f"{args.plot}: cannot write the plot: {exc.strerror or exc}") \
-                from None
+        write_plot(args.plot, plot_campaign, mission, setup, rows, summary)
         doc["plot"] = args.plot
         extra.append(f"plot: {args.plot}")
     errors = summary["statuses"].get("error", 0)

@@ -92,34 +92,27 @@ def pair(text: str) -> tuple:
     return (e, n)
 
 
-def fraction(text: str) -> float:
+def _number(text: str, ok, wanted: str) -> float:
+    """``text`` as a float that ``ok`` accepts; else argparse's error, saying ``wanted``."""
     try:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not 0.0 <= v <= 1.0:
-        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {text}")
+    if not ok(v):
+        raise argparse.ArgumentTypeError(f"expected {wanted}, got {text}")
     return v
+
+
+def fraction(text: str) -> float:
+    return _number(text, lambda v: 0.0 <= v <= 1.0, "a probability in [0, 1]")
 
 
 def non_negative(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text}")
-    return v
+    return _number(text, lambda v: math.isfinite(v) and v >= 0, "a number >= 0")
 
 
 def positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text}")
-    return v
+    return _number(text, lambda v: math.isfinite(v) and v > 0, "a number > 0")
 
 
 def positive_int(text: str) -> int:
@@ -249,6 +242,15 @@ def check_outputs(args, parser) -> None:
             check_plot_format(path, OUTPUT_OPTIONS[attr][0])
         elif attr == "dot":
             check_dot_format(path)
+
+
+def write_plot(path: str, draw, *args) -> None:
+    """``draw(path, *args)``, a plot written to ``path``; a path it cannot write is the
+    user's error (exit 2)."""
+    try:
+        draw(path, *args)
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot write the plot: {exc.strerror or exc}") from None
 
 
 def write_file(path: str, data, what: str) -> None:

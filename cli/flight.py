@@ -20,7 +20,7 @@ from typing import Optional
 
 from .common import (EXIT_NEGATIVE, EXIT_OK, Progress, Terminated, UsageError, fault_spec, fraction,
                      interrupted_code, max_steps_option, non_negative, pair, positive,
-                     print_error)
+                     print_error, write_plot)
 from .loading import folaga_params, load_bathymetry, validated_net
 
 #: s between two observations of the Riptide's run loop (2 Hz): its nets are proved for it.
@@ -275,10 +275,7 @@ def cmd_simulate(args, out) -> int:
     mission, net, bathy, report = found
     extra = []
     if args.plot:
-        try:
-            plot_simulation(args.plot, mission, net, bathy, report)
-        except OSError as exc:
-            raise UsageError(f"{args.plot}: cannot write the plot: {exc.strerror or exc}") from None
+        write_plot(args.plot, plot_simulation, mission, net, bathy, report)
         extra.append(f"plot: {args.plot}")
     timeline = _simulation_timeline(args, net, report)
     if timeline:

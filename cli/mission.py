@@ -124,19 +124,10 @@ def cmd_compile(args, out) -> int:
 
 
 def cmd_query(args, out) -> int:
-    from reasoning import NoRoute
-    from reasoning.cache import open_reasoner
-
-    with open_reasoner(args.mission) as reasoner:  # large missions: the compiled cache
-        try:
-            plan = reasoner.query(args.query, max_steps=args.max_steps)
-        except NoRoute as exc:
-            if args.json:
-                out.json(exc.to_dict())
-            else:
-                out.text(exc.reason)
-            return EXIT_NEGATIVE
-        mission = reasoner.mission
+    found = plan_and_mission(args, out)
+    if found is None:
+        return EXIT_NEGATIVE
+    mission, plan = found
     plan, _ = world_and_plan(args, mission, plan)  # every timeout, capped by the bathymetry
     if args.json:
         out.json(plan.to_dict())

@@ -16,7 +16,7 @@ import os
 import re
 
 from .common import (EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, Progress, UsageError,
-                     add_executor_options, non_negative, positive, positive_int)
+                     add_executor_options, non_negative, positive, positive_int, write_plot)
 from .loading import load_bathymetry
 
 __all__ = ["register", "cmd_discover", "discover", "flies", "cmd_certify", "write_stability"]
@@ -419,11 +419,7 @@ def cmd_discover(args, out) -> int:
         written = args.output
     if args.plot:
         from discover.plot import plot_discovery
-        try:
-            plot_discovery(args.plot, bathy, found, isobaths, swath)
-        except OSError as exc:
-            raise UsageError(f"{args.plot}: cannot write the plot: {exc.strerror or exc}") \
-                from None
+        write_plot(args.plot, plot_discovery, bathy, found, isobaths, swath)
 
     status = "ok" if cycles else "no_cycles"
     if args.json:
