@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from typing import Optional
 
 from .guards import AfterMeasured
-from .stateclass import TimeNet, explore_classes, goal_dates
+from .stateclass import TimeNet, coreachable, explore_classes, goal_dates
 
 __all__ = ["DoneBounds", "time_net", "done_bounds", "latest_done", "path_dates", "MAX_PATHS"]
 
@@ -132,18 +132,7 @@ def done_bounds(net, tnet, trs, hooks, graph, *, max_states: Optional[int] = Non
 def _paths(graph, goals, cap: int) -> Optional[list]:
     """Every firing sequence (transition indices) from the initial class to a goal class, or
     None beyond ``cap`` sequences or on a cycle of classes that leads to a goal."""
-    preds: list[list[int]] = [[] for _ in graph.classes]
-    for k, edges in enumerate(graph.succ):
-        for _, j in edges:
-            preds[j].append(k)
-    co = set(goals)
-    stack = list(goals)
-    while stack:
-        k = stack.pop()
-        for j in preds[k]:
-            if j not in co:
-                co.add(j)
-                stack.append(j)
+    co = coreachable(graph, goals)
     if 0 not in co:
         return []
     goal_set = set(goals)

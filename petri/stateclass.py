@@ -41,7 +41,7 @@ from fractions import Fraction
 from typing import Callable, Optional
 
 __all__ = ["TimeNet", "TimeTransition", "ClassGraph", "explore_classes", "earliest_latest",
-           "goal_dates"]
+           "goal_dates", "coreachable"]
 
 INF = math.inf
 
@@ -368,6 +368,29 @@ def _back(net: TimeNet, x):
     return x if x == INF or x == -INF else Fraction(x, net.scale)
 
 
+def coreachable(graph: ClassGraph, goals) -> set:
+    """The classes of ``graph`` (indices) from which a path of its edges reaches one of
+    ``goals``, the goals included.
+
+    >>> g = ClassGraph(None, classes=[None] * 4, succ=[[(0, 1)], [(1, 2)], [], [(2, 0)]])
+    >>> sorted(coreachable(g, [1]))
+    [0, 1, 3]
+    """
+    preds: list[list[int]] = [[] for _ in graph.classes]
+    for k, edges in enumerate(graph.succ):
+        for _, j in edges:
+            preds[j].append(k)
+    co = set(goals)
+    stack = list(goals)
+    while stack:
+        k = stack.pop()
+        for j in preds[k]:
+            if j not in co:
+                co.add(j)
+                stack.append(j)
+    return co
+
+
 def goal_dates(net: TimeNet, goal: Callable[[tuple], bool], graph: Optional[ClassGraph] = None,
                *, max_states: Optional[int] = None, **kw) -> Optional[tuple]:
     """Earliest and latest date (``Fraction``, latest ``inf`` when unbounded) at which a run
@@ -391,18 +414,7 @@ def goal_dates(net: TimeNet, goal: Callable[[tuple], bool], graph: Optional[Clas
     goals = [k for k, c in enumerate(graph.classes) if goal(c[0])]
     if not goals:
         return None
-    preds: list[list[int]] = [[] for _ in graph.classes]
-    for k, edges in enumerate(graph.succ):
-        for _, j in edges:
-            preds[j].append(k)
-    co = set(goals)
-    stack = list(goals)
-    while stack:
-        k = stack.pop()
-        for j in preds[k]:
-            if j not in co:
-                co.add(j)
-                stack.append(j)
+    co = coreachable(graph, goals)
     colour: dict[int, int] = {}
     cyclic = False
     for root in co:
