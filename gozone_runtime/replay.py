@@ -179,18 +179,9 @@ def replay_mcap(net: MissionNet, path, *, tolerance: float = 1.0,
                           depth_stamp=o.get("depth_stamp"), heading_stamp=o.get("heading_stamp"))
         if o.get("abort_request"):
             sup.request_abort(o["abort_request"], "the operator's abort, as recorded")
-        cmd = sup.step(obs)
+        last_cmd = _step(sup, obs, t, telemetry, commands, last_cmd)
         n += 1
-        if telemetry is not None:
-            telemetry.observe(obs, cmd, sup, None)
-        now = (cmd.heading, cmd.speed, cmd.done, cmd.abort)
-        if now != last_cmd:
-            commands.append({"time": t, "heading": cmd.heading, "speed": cmd.speed,
-                             "done": cmd.done, "abort": cmd.abort})
-            last_cmd = now
-    status = "done" if sup.done else ("aborted" if sup.aborted else "unfinished")
-    fired = [{"time": f["t"], "transition": f["transition"], "step": f["step"]}
-             for f in sup.fired]
+    status, fired = _outcome(sup)
     times = [o.get("t") for o in observations if o.get("t") is not None]
     report = ReplayReport(status, n, fired, commands, recorded,
                           start=times[0] if times else None, end=times[-1] if times else None,
@@ -275,26 +266,37 @@ def replay(net: MissionNet, bag, *, topics: Optional[dict] = None,
                 depth = float(msg.data)
                 obs = Observation(t, None if math.isnan(depth) else depth, heading, manual)
                 heading = None  # a reading counts once
-            cmd = sup.step(obs)
+            last_cmd = _step(sup, obs, t, telemetry, commands, last_cmd)
             n += 1
-            if telemetry is not None:
-                telemetry.observe(obs, cmd, sup, None)
-            now = (cmd.heading, cmd.speed, cmd.done, cmd.abort)
-            if now != last_cmd:
-                commands.append({"time": t, "heading": cmd.heading, "speed": cmd.speed,
-                                 "done": cmd.done, "abort": cmd.abort})
-                last_cmd = now
     if start is None and not held:  # unreadable: _messages said why; an empty bag here
         raise _no_readings(bag, topics, held)
-    status = "done" if sup.done else ("aborted" if sup.aborted else "unfinished")
-    fired = [{"time": f["t"], "transition": f["transition"], "step": f["step"]}
-             for f in sup.fired]
+    status, fired = _outcome(sup)
     report = ReplayReport(status, n, fired, commands, recorded if seen_state else None,
                           start=start, end=end,
                           cause=getattr(sup, "abort_reason", None) if sup.aborted else None)
     if seen_state:
         report.differences = _compare(fired, recorded, tolerance)
     return report
+
+
+def _step(sup: Supervisor, obs: Observation, t, telemetry, commands: list, last_cmd):
+    """Feed ``obs`` to ``sup`` (and ``telemetry``); note the command in ``commands`` when it
+    differs from ``last_cmd``. Returns the command's (heading, speed, done, abort)."""
+    cmd = sup.step(obs)
+    if telemetry is not None:
+        telemetry.observe(obs, cmd, sup, None)
+    now = (cmd.heading, cmd.speed, cmd.done, cmd.abort)
+    if now != last_cmd:
+        commands.append({"time": t, "heading": cmd.heading, "speed": cmd.speed,
+                         "done": cmd.done, "abort": cmd.abort})
+    return now
+
+
+def _outcome(sup: Supervisor) -> tuple:
+    """(status, firings) of a replayed supervisor, as a :class:`ReplayReport` holds them."""
+    status = "done" if sup.done else ("aborted" if sup.aborted else "unfinished")
+    return status, [{"time": f["t"], "transition": f["transition"], "step": f["step"]}
+                    for f in sup.fired]
 
 
 def _compare(fired: list, recorded: list, tolerance: float) -> list:
