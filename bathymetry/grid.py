@@ -65,8 +65,8 @@ from .axes import _axis, _check_grid_size, _nice_step, _resolution
 from .errors import BathymetryError
 from .points import _validated_points, read_points
 
-__all__ = ["Bathymetry", "BathymetryError", "read_points", "file_kind", "UNKNOWN", "LAND",
-           "SHALLOW", "DEEP", "KRIGING_METHODS"]
+__all__ = ["Bathymetry", "BathymetryError", "read_points", "file_kind", "bilinear", "UNKNOWN",
+           "LAND", "SHALLOW", "DEEP", "KRIGING_METHODS"]
 
 # Codes of Bathymetry.classify(isobath): one int8 per grid node.
 UNKNOWN = -1   #: no data: off the survey, a missing cell
@@ -114,8 +114,22 @@ def file_kind(path: Union[str, os.PathLike]) -> str:
     return "points"
 
 
+def bilinear(z: np.ndarray, i, j, tx, ty):
+    """Bilinear interpolation in the cells of the node grid ``z`` (rows north, columns
+    east): at fractions ``tx`` (east) and ``ty`` (north) of the cells whose south-west nodes
+    are ``z[j, i]`` (arrays or numbers; a NaN node makes the result NaN).
+
+    >>> float(bilinear(np.array([[0.0, 1.0], [2.0, 3.0]]), 0, 0, 0.5, 0.25))
+    1.0
+    """
+    south = z[j, i] + (z[j, i + 1] - z[j, i]) * tx
+    north = z[j + 1, i] + (z[j + 1, i + 1] - z[j + 1, i]) * tx
+    return south + (north - south) * ty
+
+
 # ---------------------------------------------------------------------------------------------
 # The bathymetry
+
 
 class Bathymetry:
     """Water depth on a regular grid, with bilinear interpolation between the nodes.
@@ -490,10 +504,7 @@ class Bathymetry:
         i = np.minimum(fx.astype(np.intp), self._imax - 1)
         j = np.minimum(fy.astype(np.intp), self._jmax - 1)
         tx, ty = fx - i, fy - j
-        z = self.depths
-        south = z[j, i] + (z[j, i + 1] - z[j, i]) * tx
-        north_ = z[j + 1, i] + (z[j + 1, i + 1] - z[j + 1, i]) * tx
-        out = south + (north_ - south) * ty
+        out = bilinear(self.depths, i, j, tx, ty)
         if not on.all():
             out = np.where(on, out, np.nan)
         return out

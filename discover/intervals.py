@@ -35,6 +35,8 @@ from typing import Union
 
 import numpy as np
 
+from bathymetry.grid import bilinear
+
 __all__ = ["BottomGrid", "BoxEnclosure"]
 
 _EXACT_CELLS = 100  # boxes of at most this many cells get the exact range
@@ -124,12 +126,7 @@ class BottomGrid:
         fy = np.where(inside, fy, 0.0)
         i = np.minimum(fx.astype(np.intp), self.nx - 2)
         j = np.minimum(fy.astype(np.intp), self.ny - 2)
-        tx, ty = fx - i, fy - j
-        z = self.z
-        south = z[j, i] + (z[j, i + 1] - z[j, i]) * tx
-        north_ = z[j + 1, i] + (z[j + 1, i + 1] - z[j + 1, i]) * tx
-        out = south + (north_ - south) * ty
-        return np.where(inside, out, np.nan)
+        return np.where(inside, bilinear(self.z, i, j, fx - i, fy - j), np.nan)
 
     def depth(self, east: float, north: float) -> float:
         """Bilinear depth at one position; NaN off the grid and in unknown cells."""
