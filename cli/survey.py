@@ -552,8 +552,15 @@ def _heading_error(text: str) -> float:
 
 
 # what a certificate is about, said with every one (discover/certify.py's module says more)
-_MODEL = ("model: a point vehicle on straight legs at the mission speed, turning instantly "
-          "at an ideal crossing (no confirmation delay), over the gridded bottom")
+_SCOPE = ("the compass bias within --heading-error and the depth offset within --depth-error "
+          "each constant along a leg (not varying within it), the ping phase and the turn's "
+          "end anywhere within their bounds")
+_MODEL = ("model: the vehicle gozone simulate flies (--vehicle kinematic, the default): legs "
+          "at the mission speed, each begun by the turn onto it at --turn-rate (10 deg/s) on "
+          "its arc, each crossing confirmed by detection.confirm pings at --ping-rate (5 Hz), "
+          "so the vehicle arrives and turns past the crossing; elapsed_as legs last what the "
+          "copied leg took on the first lap flown from the mission's zones; over the gridded "
+          "bottom")
 
 
 def register_certify(sub) -> None:
@@ -564,7 +571,9 @@ def register_certify(sub) -> None:
                     "(not varying within it), that each cycle's lap map is a contraction on a "
                     "region around its fixed point. The " + _MODEL + ". The lap factor "
                     "reported is signed (negative: an error changes side each lap); the "
-                    "capture radius is around the certified bounces. Exit 0: all certified; "
+                    "certified bounces are the vehicle's arrivals (where it turns), the "
+                    "capture radius is around them, and a settled flight's arrivals lie "
+                    "within the settle radius of them. Exit 0: all certified; "
                     "1: one is not (the first failing check is named).")
     c.add_argument("mission", metavar="MISSION")
     c.add_argument("cycles", metavar="CYCLE", nargs="*", help="cycles to certify (default all)")
@@ -573,6 +582,15 @@ def register_certify(sub) -> None:
                    help="compass bias, constant along each leg, degrees (default 0)")
     c.add_argument("--depth-error", metavar="M", type=non_negative, default=0.0,
                    help="offset of the bottom, constant on each crossing, metres (default 0)")
+    c.add_argument("--vehicle", choices=("kinematic", "folaga", "point"), default="kinematic",
+                   help="the vehicle certified: kinematic (gozone simulate's, the default: "
+                        "turns end within 0.1 s of travel of the arc's end), folaga (simulate "
+                        "--model folaga: within 5 s of travel, measured), point (instant turns "
+                        "at an ideal crossing, the first certificates' model)")
+    c.add_argument("--turn-rate", metavar="DEG/S", type=positive, default=None,
+                   help="the vehicle's turn rate (default 10, the simulator's Folaga)")
+    c.add_argument("--ping-rate", metavar="HZ", type=positive, default=None,
+                   help="the echosounder's pings per second (default 5)")
     c.add_argument("-o", "--output", metavar="MISSION_OUT.yaml",
                    help="write the mission with its stability: map added or updated")
     c.add_argument("--json", action="store_true", help="print one JSON document")
@@ -596,8 +614,20 @@ def cmd_certify(args, out) -> int:
         raise UsageError(f"{args.output}: -o must not overwrite the mission it reads")
     bathy = load_bathymetry(args, mission)  # before codac: a NetCDF reader must load first
 
-    from discover.certify import NotCertifiable, certify_cycle
+    from dataclasses import replace
 
+    from discover.certify import VEHICLES, NotCertifiable, certify_cycle, certify_transitions
+
+    vehicle = VEHICLES[args.vehicle]
+    if vehicle.name != "point":
+        if args.turn_rate is not None:
+            vehicle = replace(vehicle, turn_rate=args.turn_rate)
+        if args.ping_rate is not None:
+            vehicle = replace(vehicle, ping_rate=args.ping_rate)
+    elif args.turn_rate is not None or args.ping_rate is not None:
+        raise UsageError("--turn-rate and --ping-rate are for a vehicle that turns: the point "
+                         "vehicle turns instantly at an ideal crossing")
+    model = vehicle.describe(float(mission.speed), int(mission.detection.confirm))
     results = []
     todo = args.cycles or list(mission.cycles)
     with Progress("certify", quiet=args.json) as progress:
@@ -606,19 +636,23 @@ def cmd_certify(args, out) -> int:
             progress.count(k, len(todo), "cycles")
             try:
                 results.append(certify_cycle(mission, cid, bathy, args.heading_error,
-                                             args.depth_error))
+                                             args.depth_error, vehicle))
             except NotCertifiable as exc:
                 raise UsageError(f"{args.mission}: {exc}") from None
+    transitions = certify_transitions(mission, results, args.heading_error)
     if args.output is not None:
         write_stability(args.mission, args.output, mission, results)
-    certified = all(r.certified for r in results)
+    certified = all(r.certified for r in results) and \
+        not any(t.landed is False for t in transitions)
     if args.json:
         out.json({"status": "certified" if certified else "not_certified",
                   "heading_error": args.heading_error, "depth_error": args.depth_error,
-                  "cycles": [r.to_dict() for r in results]})
+                  "vehicle": vehicle.name, "model": model, "error_scope": _SCOPE,
+                  "cycles": [r.to_dict() for r in results],
+                  "transitions": [t.to_dict() for t in transitions]})
     else:
         out.text(f"{mission.name}: heading error {args.heading_error:g} deg, depth error "
-                 f"{args.depth_error:g} m, each constant per leg; {_MODEL}")
+                 f"{args.depth_error:g} m, each constant per leg; model: {model}")
         for r in results:
             d = r.to_dict()
             if r.certified:
@@ -627,12 +661,25 @@ def cmd_certify(args, out) -> int:
                 out.text(f"  {r.id}: certified: lap factor in [{lo:.4g}, {hi:.4g}]{flips}, "
                          f"capture radius {d['capture_radius']:.3g} m (proved) around the "
                          f"certified bounces, contraction <= {d['contraction']:.3g} over "
-                         f"+/-{d['section_radius']:.3g} m of the isobath at {r.zone}")
+                         f"+/-{d['section_radius']:.3g} m of the isobath at {r.zone}; once "
+                         f"settled the vehicle arrives within {d['settle_radius']:.3g} m of "
+                         "them")
                 if d["zone_offset"] is not None and d["zone_offset"] > 1e-3:
                     out.text(f"    the certified bounces are up to {d['zone_offset']:.3g} m "
                              "from the mission's zones")
             else:
                 out.text(f"  {r.id}: NOT certified: {r.failed}: {r.reason}")
+        for t in transitions:
+            head = f"  transition {t.source} -> {t.target}"
+            if t.landed:
+                out.text(f"{head}: {t.reason}")
+            elif t.landed is False:
+                out.text(f"{head}: NOT certified: {t.reason}")
+        unchecked = [t for t in transitions if t.landed is None]
+        if unchecked:
+            out.text(f"  {len(unchecked)} transition(s) into these cycles not checked (from a "
+                     "zone of no cycle certified here, into a cycle not certified, or ending "
+                     "on an isobath; --json says which)")
         if args.output is not None:
             out.text(f"wrote {args.output}")
     return EXIT_OK if certified else EXIT_NEGATIVE

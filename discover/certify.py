@@ -38,12 +38,25 @@ also holds finite-difference estimates with steps up to a cell); the *capture ra
 largest ``r`` such that, from anywhere within ``r`` of any zone of the cycle (a box of half-side
 ``r``, which holds the disc), flying the cycle's legs from that zone lands in ``W``.
 
+The vehicle is the one ``gozone simulate`` flies (:data:`KINEMATIC`; ``vehicle=``
+:data:`FOLAGA` for the dynamic Folaga model, :data:`POINT` for the first certificates'
+instant turns at an ideal crossing): each leg begins with the turn onto it, at the vehicle's
+rate on an arc of radius ``speed / rate`` (the turn's end within ``speed * turn_lag`` of the
+arc's), and a crossing is confirmed by ``detection.confirm`` pings, so the vehicle arrives
+and turns ``speed (confirm - 1) / ping_rate`` to ``speed confirm / ping_rate`` past it (where
+in that range: the ping phase). The turns and the confirmation are translations that depend
+on the headings only, so they move the fixed point (the certified bounces are the
+vehicle's arrivals) but not the lap map's derivative. ``elapsed_as`` legs last what the
+copied leg took the first time it ran (what the supervisor freezes), on a first lap flown
+from the mission's zones; timed legs end at the first observation after their time.
+
 What a certificate does not say: it holds for the stated errors only (a constant compass bias
 per leg, a constant depth offset per crossing: tide, datum, echosounder bias; not errors in
-the bottom's *shape*, which change its slopes), for the model of straight legs at the mission
-speed with instantaneous turns and an ideal detector (no noise, no confirm delay), over the
-gridded bottom. ``elapsed_as`` legs last as long as the mission expects the leg they copy to
-take (its ``cost``), whereas the runtime freezes the first lap's measurement.
+the bottom's *shape*, which change its slopes), over the gridded bottom, with no current and
+no echosounder noise. The region's invariance holds lap by lap for any errors, ping phases
+and turn ends within the bounds (so a settled flight's arrivals stay within
+``settle_radius`` of the certified bounces); the contraction's unique fixed point is per
+choice of them.
 
 A neutral cycle (opposite headings, any heading list in a circular bowl) has ``|g'| = 1``
 exactly on the true bottom, and within a few thousandths of it on the gridded one: the margin
@@ -66,10 +79,13 @@ Examples
 ...     - {from: b, to: c, heading: 180, until: {crosses: 1.4, going: shallower}}
 ...     - {from: c, to: a, heading: 300, until: {crosses: 1.8, going: deeper}}
 ... ''', "tri.yaml")
->>> cert = certify_cycle(mission, "tri", bottom)
+>>> cert = certify_cycle(mission, "tri", bottom, vehicle=POINT)   # instant turns
 >>> lo, hi = cert.lap_factor_at_fixed_point
 >>> cert.certified, 0.013 < lo <= hi < 0.014, cert.capture_radius > 1
 (True, True, True)
+>>> flown = certify_cycle(mission, "tri", bottom)   # the simulator's vehicle
+>>> flown.certified, round(flown.zone_offset), flown.settle_radius < 1
+(True, 9, True)
 """
 
 from __future__ import annotations
@@ -83,11 +99,14 @@ import numpy as np
 from .intervals import BottomGrid
 from .lap_intervals import (NEUTRAL_MARGIN, NO_BOUNCE, NOT_CONTRACTION, NOT_INSIDE,  # noqa: F401 (re-exported)
                             TANGENT, _codac, _Fail, _Intervals, _UpwardRounding)
-from .lap_model import (CycleModel, LegModel, NotCertifiable, _fixed_point, cycle_model,  # noqa: F401
-                        float_crossing, float_lap, lap_factor_fd)
+from .lap_model import (FOLAGA, KINEMATIC, POINT, VEHICLES, CycleModel,  # noqa: F401
+                        LegModel, NotCertifiable, VehicleModel, _fixed_point, cycle_model,
+                        float_arrivals, float_crossing, float_lap, lap_factor_fd)
 
-__all__ = ["Certificate", "CycleModel", "LegModel", "NotCertifiable", "certify_cycle",
-           "certify_mission", "cycle_model", "float_crossing", "float_lap", "lap_factor_fd"]
+__all__ = ["Certificate", "TransitionCheck", "certify_transitions", "CycleModel", "LegModel",
+           "NotCertifiable", "VehicleModel",
+           "KINEMATIC", "FOLAGA", "POINT", "VEHICLES", "certify_cycle", "certify_mission", "cycle_model",
+           "float_crossing", "float_lap", "lap_factor_fd"]
 
 # how far along the checks a failure got, to report the most telling one of many regions
 _DEPTH = {NO_BOUNCE: 0, TANGENT: 1, NOT_CONTRACTION: 2, NOT_INSIDE: 3}
@@ -150,6 +169,9 @@ class Certificate:
     zone_offset: Optional[float] = None
     heading_error: float = 0.0
     depth_error: float = 0.0
+    settle_radius: Optional[float] = None
+    model: str = ""
+    proof: object = field(default=None, repr=False, compare=False)  # (intervals, rho, a)
 
     def to_dict(self) -> dict:
         r = lambda v, k=6: None if v is None else round(float(v), k)  # noqa: E731
@@ -173,7 +195,10 @@ class Certificate:
                 "failed": self.failed, "reason": self.reason, "zone": self.zone,
                 "bounces": {z: [r(p[0], 3), r(p[1], 3)] for z, p in self.bounces.items()},
                 "zone_offset": r(self.zone_offset, 3),
-                "heading_error": self.heading_error, "depth_error": self.depth_error}
+                "settle_radius": None if self.settle_radius is None else
+                _up(self.settle_radius, 3),
+                "heading_error": self.heading_error, "depth_error": self.depth_error,
+                "model": self.model}
 
 
 def _down(v: float, digits: int = 6) -> float:
@@ -194,7 +219,8 @@ def _up(v: float, digits: int = 6) -> float:
 
 
 def certify_cycle(mission, cycle_id: str, bathymetry, heading_error: float = 0.0,
-                  depth_error: float = 0.0) -> Certificate:
+                  depth_error: float = 0.0, vehicle: Optional[VehicleModel] = None
+                  ) -> Certificate:
     """Prove (or fail to prove) that a cycle's lap map is a contraction around its fixed point.
 
     Parameters
@@ -208,6 +234,9 @@ def certify_cycle(mission, cycle_id: str, bathymetry, heading_error: float = 0.0
     depth_error : float
         Metres, >= 0: the bottom may be off by up to this, as a constant offset on each
         crossing.
+    vehicle : VehicleModel, optional
+        How the vehicle turns and confirms a crossing; default :data:`KINEMATIC`, what
+        ``gozone simulate`` flies (:data:`POINT`: instant turns at an ideal crossing).
 
     Returns
     -------
@@ -224,19 +253,23 @@ def certify_cycle(mission, cycle_id: str, bathymetry, heading_error: float = 0.0
     if heading_error >= 45.0:
         raise NotCertifiable("the heading error must be below 45 degrees")
     grid = bathymetry if isinstance(bathymetry, BottomGrid) else BottomGrid.of(bathymetry)
+    vehicle = KINEMATIC if vehicle is None else vehicle
+    words = vehicle.describe(float(mission.speed), int(mission.detection.confirm))
     try:
-        model = cycle_model(mission, cycle_id)
+        model = cycle_model(mission, cycle_id, vehicle, grid)
     except NotCertifiable as exc:  # a dead-reckoning loop: neutral, never a contraction
         return Certificate(cycle_id, False, failed=NOT_CONTRACTION, reason=str(exc),
-                           heading_error=heading_error, depth_error=depth_error)
+                           heading_error=heading_error, depth_error=depth_error, model=words)
     base = Certificate(cycle_id, False, zone=model.section_zone, heading_error=heading_error,
-                       depth_error=depth_error)
+                       depth_error=depth_error, model=words)
     points, why = _fixed_point(grid, model)
     if points is None:
         base.failed, base.reason = NO_BOUNCE, f"the float lap from the zones fails: {why}"
         return base
     fixed = points[-1]
-    base.bounces = {leg.target: (float(p[0]), float(p[1])) for leg, p in zip(model.legs, points)}
+    arrivals = float_arrivals(grid, model, points)
+    base.bounces = {leg.target: (float(p[0]), float(p[1]))
+                    for leg, p in zip(model.legs, arrivals)}
     base.zone_offset = max(math.hypot(p[0] - model.zones[z][0], p[1] - model.zones[z][1])
                            for z, p in base.bounces.items())
     try:
@@ -250,7 +283,13 @@ def certify_cycle(mission, cycle_id: str, bathymetry, heading_error: float = 0.0
             length = float(np.hypot(*(points[i] - prev)))
             prev = points[i]
             iv.max_leg[i] = 2.0 * length + 10.0 * grid.cell
-        return _search(iv, base, grid, model, points, fd)
+        try:
+            iv.measure_first_lap()
+        except _Fail as fail:
+            base.failed = fail.check
+            base.reason = f"the first lap, which sets the elapsed_as legs: {fail.reason}"
+            return base
+        return _search(iv, base, grid, model, arrivals, fd)
 
 
 def _search(iv: _Intervals, cert: Certificate, grid: BottomGrid, model: CycleModel, points,
@@ -261,15 +300,10 @@ def _search(iv: _Intervals, cert: Certificate, grid: BottomGrid, model: CycleMod
     rho_min = 1e-2 * grid.cell
     if not abs(fd) < iv.bound:
         # neutral or unstable: no region can contract; report the checks on the smallest one
-        iv.split = 0
-        ok, result = _try(iv, rho_min)
-        if ok:  # pragma: no cover - the interval derivative encloses the float one
-            result = _Fail(NOT_CONTRACTION, "the lap factor is not below 1")
-        cert.failed, cert.reason = result.check, result.reason
-        if result.check == NOT_INSIDE:  # |dG| = 1 shows as an image as large as the region
-            cert.failed = NOT_CONTRACTION
-            cert.reason = (f"the lap factor at the cycle is {abs(fd):.4f}, not below "
-                           f"{iv.bound:g} (neutral or unstable)")
+        # no certificate can hold whatever the checks on a region say: that is the reason
+        cert.failed = NOT_CONTRACTION
+        cert.reason = (f"the lap factor at the cycle is {abs(fd):.4f}, not below "
+                       f"{iv.bound:g} (neutral or unstable)")
         return cert
     radii = []
     r = rho_min
@@ -362,7 +396,29 @@ def _search(iv: _Intervals, cert: Certificate, grid: BottomGrid, model: CycleMod
     cert.contraction = max(abs(dg_region.lb()), abs(dg_region.ub()))
     cert.section_radius = rho
     cert.capture_radius = _capture(iv, model, points, rho, a)
+    cert.settle_radius = _settle(iv, model, points, W, a)
+    cert.proof = (iv, rho, a)
     return cert
+
+
+def _settle(iv: _Intervals, model: CycleModel, points, W, a: float):
+    """How far from the certified bounce each arrival of a lap from ``W`` can be (every
+    error within the bounds): the largest over the zones, metres. ``W`` is the certified
+    region shrunk by laps (``g(g(...))``): a flight's section crossings, once in the region,
+    stay there and end in ``W``, so a settled flight's arrivals lie this close to the
+    certified bounces."""
+    iv.arrivals = {}
+    ok, _ = _try(iv, W, a)
+    boxes, iv.arrivals = iv.arrivals, None
+    if not ok or len(boxes) < len(model.legs):  # pragma: no cover - the region was certified
+        return None
+    worst = 0.0
+    for k, (bx, by) in boxes.items():
+        px, py = float(points[k][0]), float(points[k][1])
+        dx = max(abs(bx.lb() - px), abs(bx.ub() - px))
+        dy = max(abs(by.lb() - py), abs(by.ub() - py))
+        worst = max(worst, math.hypot(dx, dy))
+    return worst
 
 
 def _magnitude(dg) -> tuple:
@@ -446,8 +502,143 @@ def _capture(iv: _Intervals, model: CycleModel, points, rho: float, a: float) ->
     return worst
 
 
+@dataclass
+class TransitionCheck:
+    """Does a transition from a certified cycle land in the certified region of the one it
+    enters? ``landed`` is True (proved), False (not shown: the certificate does not cover the
+    crossing into that cycle) or None (not checked, ``reason`` says why)."""
+
+    source: str
+    target: str
+    cycle_from: Optional[str]
+    cycle_to: str
+    landed: Optional[bool]
+    reason: str
+
+    def to_dict(self) -> dict:
+        return {"from": self.source, "to": self.target, "cycle_from": self.cycle_from,
+                "cycle_to": self.cycle_to, "landed": self.landed, "reason": self.reason}
+
+
+def certify_transitions(mission, certificates: Sequence[Certificate],
+                        heading_error: float = 0.0) -> list:
+    """Check each transition into a cycle certified in ``certificates``.
+
+    From the settled arrivals of the cycle it leaves (a box of half-side that cycle's
+    ``settle_radius`` around its certified bounce at the transition's zone, arriving along
+    the leg into it), the vehicle turns onto the transition's heading (a timed transition may
+    end part way round), arrives at the entered cycle's zone and flies that cycle's legs to
+    the section: the transition lands when every such flight ends in the entered cycle's
+    certified region (intervals, every error within the bounds). Transitions from a zone of
+    no certified cycle, and transitions that end on an isobath, are not checked.
+    """
+    from reasoning.mission import Crosses, Elapsed, ElapsedAs
+
+    from .lap_model import _unit, turn_angle
+
+    by_id = {c.id: c for c in certificates}
+    out = []
+    for step in mission.transitions:
+        zx, zy = mission.zones[step.source], mission.zones[step.target]
+        a_id, b_id = zx.cycle, zy.cycle
+        if b_id is None or b_id not in by_id:
+            continue
+        check = TransitionCheck(step.source, step.target, a_id, b_id, None, "")
+        out.append(check)
+        ca, cb = by_id.get(a_id), by_id[b_id]
+        u = step.until
+        seconds = (u.seconds if isinstance(u, Elapsed) else
+                   u.default if isinstance(u, ElapsedAs) else None)
+        if not cb.certified:
+            check.reason = f"not checked: cycle {b_id} is not certified"
+        elif ca is None or not ca.certified:
+            check.reason = (f"not checked: {step.source} is not a zone of a cycle certified "
+                            "here (where and how the vehicle arrives there is not known)")
+        elif isinstance(u, Crosses) or seconds is None:
+            check.reason = "not checked: only timed transitions are"
+        else:
+            with _UpwardRounding():
+                check.landed, check.reason = _transition_lands(
+                    ca, cb, step, float(seconds), heading_error, turn_angle, _unit)
+    return out
+
+
+def _transition_lands(ca: Certificate, cb: Certificate, step, seconds: float,
+                      heading_error: float, turn_angle, unit):
+    iv, rho, reach = cb.proof
+    iva = ca.proof[0]
+    I, c = iv.I, iv.c
+    deg = I.pi() / I(180.0)
+    model = iv.model
+    into = next(leg for leg in iva.model.legs if leg.target == step.source)
+    j = next((k for k, leg in enumerate(model.legs) if leg.source == step.target), None)
+    if j is None:  # pragma: no cover - every zone of a cycle starts one of its legs
+        return None, "not checked: the zone starts no leg of the cycle"
+    E = I(-heading_error, heading_error) * deg
+    a0 = into.heading
+    delta = turn_angle(a0, step.heading)
+    A = I(a0) * deg + E
+    Bh = I(a0 + delta) * deg + E
+    v = I(model.speed)
+    T = I(model.timed(seconds))
+    bx, by = ca.bounces[step.source]
+    r = ca.settle_radius or 0.0
+    vehicle = model.vehicle
+    name = f"transition {step.source} -> {step.target}"
+    if vehicle.instant or delta == 0.0 and heading_error == 0.0:
+        dx, dy = v * T * c.sin(Bh), v * T * c.cos(Bh)
+        end_heading = (a0 + delta, Bh)
+    else:
+        if not abs(delta) > 2.0 * heading_error:
+            return False, f"{name}: the turn's direction depends on the heading errors"
+        sgn = I(1.0 if delta > 0 else -1.0)
+        sR = sgn * iv.R
+        tt = sgn * (Bh - A) / iv.omega
+        if T.lb() >= tt.ub():
+            run = v * (T - tt)
+            dx = sR * (c.cos(A) - c.cos(Bh)) + run * c.sin(Bh)
+            dy = sR * (c.sin(Bh) - c.sin(A)) + run * c.cos(Bh)
+            end_heading = (a0 + delta, Bh)
+        elif T.ub() <= tt.lb():  # the transition ends part way round the turn
+            Phi = A + sgn * iv.omega * T
+            dx = sR * (c.cos(A) - c.cos(Phi))
+            dy = sR * (c.sin(Phi) - c.sin(A))
+            end_heading = (a0 + math.copysign(vehicle.turn_rate * T.mid(), delta), Phi)
+        else:
+            return False, f"{name}: the turn may or may not end within the transition"
+        dx, dy = dx + iv.T_err, dy + iv.T_err
+    W = I(-rho, rho)
+    Aw = I(-reach, reach)
+
+    def lands(cx, cy, h):
+        X = (I(cx - h, cx + h) + dx, I(cy - h, cy + h) + dy)
+        centre = (I(X[0].mid()), I(X[1].mid()))
+        symbols = {"east": ((I(1.0), I(0.0)), X[0] - centre[0]),
+                   "north": ((I(0.0), I(1.0)), X[1] - centre[1])}
+        try:
+            _, Xe, _ = iv.flight(centre, X, symbols, j, start=end_heading)
+            w, s = iv.offset(Xe)
+        except _Fail as fail:
+            return fail.reason
+        return True if (w.is_interior_subset(W) and s.is_interior_subset(Aw)) else (
+            f"the flight ends {max(abs(w.lb()), abs(w.ub())):.3g} m off the section's fixed "
+            f"point, outside the certified +/-{rho:.3g} m")
+
+    last = None
+    for k in (1, 3):
+        step_k = 2.0 * r / k
+        offsets = [(-r + step_k * (i + 0.5)) for i in range(k)]
+        results = [lands(bx + ox, by + oy, r / k) for ox in offsets for oy in offsets]
+        if all(x is True for x in results):
+            return True, (f"lands in {cb.id}'s certified region (from {ca.id}'s settled "
+                          f"arrivals within {r:.3g} m of its bounce at {step.source})")
+        last = next(x for x in results if x is not True)
+    return False, f"{name}: not shown to land in {cb.id}'s certified region: {last}"
+
+
 def certify_mission(mission, bathymetry, cycles: Sequence[str] = (), heading_error: float = 0.0,
-                    depth_error: float = 0.0) -> list:
+                    depth_error: float = 0.0, vehicle: Optional[VehicleModel] = None) -> list:
     """Certificates of the named cycles (all of the mission's by default), in order."""
     names = list(cycles) or list(mission.cycles)
-    return [certify_cycle(mission, c, bathymetry, heading_error, depth_error) for c in names]
+    return [certify_cycle(mission, c, bathymetry, heading_error, depth_error, vehicle)
+            for c in names]

@@ -99,6 +99,17 @@ class _UpwardRounding:
 # ---------------------------------------------------------------------------------------------
 # The lap map in intervals
 
+def _add(symbols: dict, key, column, rng) -> dict:
+    """``symbols`` with ``column`` added to ``key``'s (a new symbol of range ``rng`` when
+    absent: the same error seen again, a heading at a turn and on its leg)."""
+    if key in symbols:
+        v, r = symbols[key]
+        symbols[key] = ((v[0] + column[0], v[1] + column[1]), r)
+    else:
+        symbols[key] = (tuple(column), rng)
+    return symbols
+
+
 class _Fail(Exception):
     def __init__(self, check: str, reason: str):
         super().__init__(reason)
@@ -126,6 +137,27 @@ class _Intervals:
             self.u_perp.append((self.c.cos(psi), -self.c.sin(psi)))
             psi0 = I(leg.heading) * deg
             self.u_exact.append((self.c.sin(psi0), self.c.cos(psi0)))
+        # the vehicle: turns on arcs of radius R, arrives Delta past each crossing
+        v = model.vehicle
+        self.R = I(model.turn_radius())
+        self.omega = I(0.0) if v.instant else I(v.turn_rate) * deg  # rad/s
+        dlo, dmid, dhi = model.delay
+        self.delay_mid = dmid
+        self.Delta = I(dlo, dhi)
+        te = v.turn_error(model.speed)
+        self.T_err = I(-te, te)
+        n = len(model.legs)
+        self.turns = {}  # leg -> (sign, a_deg, b_deg): the turn onto the leg, unwrapped
+        from .lap_model import turn_angle
+        for i, leg in enumerate(model.legs):
+            prev = model.legs[(i - 1) % n]
+            delta = turn_angle(prev.heading, leg.heading)
+            if v.instant or (delta == 0.0 and heading_error == 0.0):
+                continue
+            self.turns[i] = (1.0 if delta > 0 else -1.0, prev.heading, prev.heading + delta,
+                             abs(delta) > 2.0 * heading_error)
+        self.durations = {i: (I(model.timed(leg.duration)), model.timed(leg.duration))
+                          for i, leg in enumerate(model.legs) if not leg.crosses}
         last = model.legs[-1]
         # the section's basis: plain floats, any fixed pair of transversal vectors will do
         self.u0 = _unit(last.heading)
@@ -134,6 +166,7 @@ class _Intervals:
         self.split = 3  # halvings of a region (up to 8 pieces)
         self.bound = 1.0 - NEUTRAL_MARGIN
         self.laps = 0
+        self.arrivals = None  # a dict: the hull of each leg's arrival boxes is kept there
 
     # -- helpers on boxes --------------------------------------------------------------
 
@@ -152,14 +185,22 @@ class _Intervals:
 
     # -- one crossing leg ----------------------------------------------------------------
 
-    def crossing(self, i: int, X, max_distance: float, exact: bool = False):
+    def crossing(self, i: int, X, max_distance: float, exact: bool = False, arc=(), form=None):
         """Bounce box of leg ``i`` from the box ``X``; returns (bounce box, grad at it).
 
         The ray is swept in pieces, coarse first and halved where a piece cannot be classified
-        (down to half a cell): arming, strictly near side, then a transversal crossing.
+        (down to half a cell): arming, strictly near side, then a transversal crossing. The
+        pieces ``arc`` (boxes and the heading over each, the turn onto the leg) are swept
+        first: the detector is fed along the turn too, and a crossing there fails. Past the
+        crossing, the depth stays beyond the isobath (and deeper than the safety depth) for
+        the confirmation's distance. ``form``, the start box's centred form ``(centre,
+        symbols)``, tightens the depth while the detector arms (a mean-value form: the starts
+        spread along an isobath have about the same depth, which a box forgets); the arc's
+        pieces may carry theirs.
         """
         I, leg = self.I, self.model.legs[i]
         u, C = (self.u_exact[i], I(0.0)) if exact else (self.u[i], self.C)
+        arc = list(arc)
         name = f"leg {leg.source} -> {leg.target}"
         D, h = leg.depth, self.model.hysteresis
         fine = self.grid.cell / 2.0
@@ -171,7 +212,11 @@ class _Intervals:
         pos, stack = 0.0, []
         length = [coarse]
         while True:
-            if stack:
+            on_arc = None
+            if arc:
+                on_arc = arc.pop(0)
+                s0 = s1 = 0.0
+            elif stack:
                 s0, s1 = stack.pop()
             else:
                 if pos >= max_distance:
@@ -181,7 +226,7 @@ class _Intervals:
                 pos = s1
                 if state == "near":  # armed, far from the isobath: longer pieces
                     length[0] = min(2.0 * length[0], 16.0 * coarse)
-            splittable = s1 - s0 > fine * 1.000001
+            splittable = on_arc is None and s1 - s0 > fine * 1.000001
 
             def split():
                 mid = 0.5 * (s0 + s1)
@@ -190,7 +235,17 @@ class _Intervals:
                 length[0] = coarse  # something is near: back to short pieces
 
             S = I(s0, s1)
-            bx, by = X[0] + S * u[0], X[1] + S * u[1]
+            mv = None
+            if on_arc is None:
+                bx, by = X[0] + S * u[0], X[1] + S * u[1]
+                ud = u
+                if form is not None and state == "arming":
+                    sm = I(S.mid())
+                    ue = self.u_exact[i]
+                    qc = (form[0][0] + sm * ue[0], form[0][1] + sm * ue[1])
+                    mv = (qc, form[1], (S * u[0] - sm * ue[0], S * u[1] - sm * ue[1]))
+            else:
+                (bx, by), ud, mv = on_arc
             try:
                 d, gx, gy = self.encl(bx, by, name)
             except _Fail:
@@ -198,6 +253,8 @@ class _Intervals:
                     split()
                     continue
                 raise
+            if mv is not None:
+                d = self.mean_value_depth(d, gx, gy, mv, name)
             dc = d + C
             where = f"({bx.mid():.1f}, {by.mid():.1f})"
             if side == 0:  # either way: the side the start is surely on arms the detector
@@ -212,7 +269,7 @@ class _Intervals:
                     raise _Fail(NO_BOUNCE, f"{name}: the start is on the isobath {D:g} m and "
                                 "the leg does not say which way it crosses")
             f = I(side) * (dc - I(D))
-            slope = I(side) * self.along(gx, gy, u)
+            slope = I(side) * self.along(gx, gy, ud)
             if state != "crossing" and (dc.lb() <= 0.0 or dc.lb() < self.model.min_depth):
                 if splittable:
                     split()
@@ -247,10 +304,15 @@ class _Intervals:
                 if splittable:
                     split()
                     continue
+                if on_arc is not None:
+                    raise _Fail(NO_BOUNCE, f"{name}: the isobath {D:g} m may be crossed (or "
+                                f"the detector may fire) within the turn near {where}")
                 state, start_cross = "crossing", s0
             if state == "crossing":
                 if f.lb() >= 0.0:
-                    return self.newton(i, X, I(start_cross, s0), side, name, u, C)
+                    B, S = self.newton(i, X, I(start_cross, s0), side, name, u, C)
+                    self.confirmed(X, S, side, name, u, C)
+                    return B, S
                 if slope.lb() > 0.0:
                     continue
                 if splittable:
@@ -258,6 +320,49 @@ class _Intervals:
                     continue
                 raise _Fail(TANGENT, f"{name}: the depth along the ray may be flat where it "
                             f"crosses the isobath {D:g} m near {where}")
+
+    def mean_value_depth(self, d, gx, gy, mv, name: str):
+        """``d`` (the depth over a box) intersected with its mean-value form over the points
+        ``qc + sum_j J_j theta_j + extra`` (``mv``), ``grad`` the slopes over the box."""
+        qc, symbols, extra = mv
+        I = self.I
+        dq, _, _ = self.encl(I(qc[0].lb(), qc[0].ub()), I(qc[1].lb(), qc[1].ub()), name)
+        m = dq + gx * extra[0] + gy * extra[1]
+        for (v, r) in symbols.values():
+            m = m + (gx * v[0] + gy * v[1]) * r
+        t = d & m
+        return d if t.is_empty() else t
+
+    def confirmed(self, X, S, side: int, name: str, u, C):
+        """Past the crossings ``X + S u``, the confirmation's distance: the depth moves on
+        beyond the isobath (so every ping there reads beyond it), over no land or water
+        shallower than the safety depth."""
+        hi = self.Delta.ub()
+        if hi <= 0.0:
+            return
+        I = self.I
+        fine = self.grid.cell / 2.0
+        todo = [(S.lb(), S.ub() + hi)]
+        while todo:
+            s0, s1 = todo.pop()
+            P = I(s0, s1)
+            bx, by = X[0] + P * u[0], X[1] + P * u[1]
+            d, gx, gy = self.encl(bx, by, name)
+            dc = d + C
+            slope = I(side) * self.along(gx, gy, u)
+            bad = dc.lb() <= 0.0 or dc.lb() < self.model.min_depth
+            if (bad or not slope.lb() > 0.0) and s1 - s0 > fine * 1.000001:
+                mid = 0.5 * (s0 + s1)
+                todo += [(mid, s1), (s0, mid)]
+                continue
+            if not slope.lb() > 0.0:
+                raise _Fail(TANGENT, f"{name}: past the crossing near ({bx.mid():.1f}, "
+                            f"{by.mid():.1f}) the depth may turn back before the crossing is "
+                            "confirmed")
+            if dc.lb() <= 0.0 or dc.lb() < self.model.min_depth:
+                raise _Fail(NO_BOUNCE, f"{name}: while the crossing is confirmed the vehicle "
+                            f"may meet land or water shallower than the safety depth "
+                            f"{self.model.min_depth:g} m near ({bx.mid():.1f}, {by.mid():.1f})")
 
     def newton(self, i: int, X, S, side: int, name: str, u, C):
         """Interval Newton on the crossing distance ``s``: ``f(X + s u) = 0``."""
@@ -339,54 +444,231 @@ class _Intervals:
 
     # -- a lap -------------------------------------------------------------------------
 
-    def flight(self, centre, X, symbols, first: int = 0):
-        """Fly legs ``first``.. from a set of starts given in centred (affine) form.
+    def flight(self, centre, X, symbols, first: int = 0, start=None):
+        """Fly legs ``first``.. from a set of arrivals given in centred (affine) form.
 
         The starts are ``centre + sum_j J_j theta_j`` (``symbols``: name -> (column ``J_j``,
-        range of ``theta_j - theta_j_centre``)), all inside the box ``X``. Each leg's image is
-        enclosed twice: by the natural interval crossing from the box (which also proves the
-        bounce), and by the mean-value form ``centre' + sum_j J'_j theta_j`` where the centre
-        flies with no error and the columns are the derivatives (over the natural box) of the
-        bounce with respect to the start's symbols and the leg's heading and depth errors.
-        The two are intersected. Returns the end's centre, box and symbols.
+        range of ``theta_j - theta_j_centre``)), all inside the box ``X``: where the vehicle
+        arrived along leg ``first - 1``. Each leg begins with the turn onto it (a
+        displacement that depends on the two headings only), then runs straight; a crossing
+        leg arrives the confirmation's distance past its crossing (but the lap's last, which
+        ends on the section at its crossing). Each leg's image is enclosed twice: by the
+        natural interval crossing from the box (which also proves the bounce), and by the
+        mean-value form ``centre' + sum_j J'_j theta_j`` where the centre flies with no error
+        and the columns are the derivatives (over the natural box) of the bounce with respect
+        to the start's symbols and the leg's heading, depth, delay and duration errors. The
+        two are intersected. Returns the end's centre, box and symbols. ``start``, when given,
+        is the heading the vehicle arrives with, ``(nominal degrees, interval in radians)``,
+        instead of leg ``first - 1``'s (a transition's).
         """
         I = self.I
         symbols = dict(symbols)
+        if start is not None and not self.model.legs[first].crosses:
+            raise _Fail(NO_BOUNCE, "a timed leg after a transition is not modelled")
         angles = []  # (leg, tangent angle of its isobath at the bounces)
         self.angles = angles
-        for i in range(first, len(self.model.legs)):
+        n = len(self.model.legs)
+        for i in range(first, n):
             leg, u, up = self.model.legs[i], self.u[i], self.u_perp[i]
             name = f"leg {leg.source} -> {leg.target}"
+            centre, X, symbols, arc, arc_c = self.turn(
+                i, centre, X, symbols, start=start if i == first else None)
             if leg.crosses:
-                centre, _ = self.crossing(i, centre, self.max_leg[i], exact=True)
-                B, S = self.crossing(i, X, self.max_leg[i])
+                before = centre
+                centre, _ = self.crossing(i, centre, self.max_leg[i], exact=True, arc=arc_c)
+                B, S = self.crossing(i, X, self.max_leg[i], arc=arc, form=(before, symbols))
+                sv = (S * up[0], S * up[1])  # d(start + s u)/d(heading) at fixed s
+                start = _add(dict(symbols), ("heading", i), sv, self.D)
                 for _ in range(2):  # the derivatives over the box, then over the tighter box
                     _, gx, gy = self.encl(B[0], B[1], name)
                     gu = gx * u[0] + gy * u[1]
                     new = {}
-                    for key, (v, r) in symbols.items():
+                    for key, (v, r) in start.items():
                         k = (gx * v[0] + gy * v[1]) / gu
                         new[key] = ((v[0] - u[0] * k, v[1] - u[1] * k), r)
-                    sv = (S * up[0], S * up[1])  # d(start + s u)/d(heading) at fixed s
-                    k = (gx * sv[0] + gy * sv[1]) / gu
-                    new[("heading", i)] = ((sv[0] - u[0] * k, sv[1] - u[1] * k), self.D)
-                    own = (-u[0] / gu, -u[1] / gu)
-                    if ("depth", i) in new:  # the section's offset is this crossing's too
-                        v, _ = new[("depth", i)]
-                        own = (v[0] + own[0], v[1] + own[1])
-                    new[("depth", i)] = (own, self.C)
+                    new = _add(new, ("depth", i), (-u[0] / gu, -u[1] / gu), self.C)
                     B = self.tighten(centre, new, B)
                 symbols = new
                 _, gx, gy = self.encl(B[0], B[1], name)
                 angles.append((i, self.tangent_angle(gx, gy)))
+                X = B
+                if i < n - 1:
+                    centre, X, symbols = self.arrive(i, centre, X, symbols)
             else:
-                step = I(self.model.speed * leg.duration)
+                T, mid = self.durations[i]
                 ue = self.u_exact[i]
-                centre = (centre[0] + step * ue[0], centre[1] + step * ue[1])
-                symbols[("heading", i)] = ((step * up[0], step * up[1]), self.D)
-                B = (X[0] + step * u[0], X[1] + step * u[1])
-                B = self.tighten(centre, symbols, B)
-            X = B
+                turn = self.turns.get(i)
+                tt = I(0.0) if turn is None else self.turn_time(i)
+                if not T.lb() >= tt.ub():
+                    raise _Fail(NO_BOUNCE, f"{name}: the turn onto the leg may outlast it "
+                                f"({tt.ub():.3g} s of turn, {T.lb():.3g} s of leg)")
+                tt0 = 0.0 if turn is None else abs(turn[2] - turn[1]) / \
+                    self.model.vehicle.turn_rate
+                step_c = I(self.model.speed) * (I(mid) - I(tt0))
+                centre = (centre[0] + step_c * ue[0], centre[1] + step_c * ue[1])
+                run = I(self.model.speed) * (T - tt)
+                symbols = _add(symbols, ("heading", i), (run * up[0], run * up[1]), self.D)
+                if turn is not None:  # a longer turn leaves less of the leg to run straight
+                    sR = I(turn[0]) * self.R
+                    symbols = _add(symbols, ("heading", i), (-sR * u[0], -sR * u[1]), self.D)
+                    symbols = _add(symbols, ("heading", (i - 1) % n), (sR * u[0], sR * u[1]),
+                                   self.D)
+                if T.diam() > 0.0:
+                    symbols = _add(symbols, ("duration", i),
+                                   (I(self.model.speed) * u[0], I(self.model.speed) * u[1]),
+                                   T - I(mid))
+                B = (X[0] + run * u[0], X[1] + run * u[1])
+                X = self.tighten(centre, symbols, B)
+                self.keep(i, X)
+        return centre, X, symbols
+
+    def measure_first_lap(self):
+        """Enclose the durations the ``elapsed_as`` legs copy: the copied leg's time on the
+        first lap flown from the mission's zones (boxes from a point, every error), and set
+        those legs' durations to them (each rounded to the observations it can end on)."""
+        model = self.model
+        if not model.copies:
+            return
+        I, c = self.I, self.c
+        n = len(model.legs)
+        first, heading0 = model.first_lap
+        p = model.zones[model.legs[first].source]
+        X = (I(p[0]), I(p[1]))
+        want = {j for _, j in model.copies}
+        got = {}
+        v = I(model.speed)
+        for step in range(n):
+            i = (first + step) % n
+            leg = model.legs[i]
+            turn = self.turns.get(i)
+            tt = I(0.0)
+            arc = ()
+            if step == 0 and heading0 is not None:
+                turn = None  # put there heading along its first leg
+            if turn is not None:
+                _, X2, _, arc, _ = self.turn(i, (I(p[0]), I(p[1])), X, {}, tight=False)
+                tt = self.turn_time(i)
+                X = X2
+            if leg.crosses:
+                B, S = self.crossing(i, X, self.max_leg[i], arc=arc)
+                if i in want:
+                    got[i] = tt + (S + self.Delta) / v
+                X = (B[0] + self.Delta * self.u[i][0], B[1] + self.Delta * self.u[i][1])
+            else:
+                T, _ = self.durations[i]
+                run = v * (T - tt)
+                X = (X[0] + run * self.u[i][0], X[1] + run * self.u[i][1])
+            if want <= set(got):
+                break
+        per = model.period
+        for k, j in model.copies:
+            M = got[j]
+            lo, hi = M.lb(), M.ub()
+            if per > 0:
+                lo, hi = model.timed(lo), model.timed(hi)
+            self.durations[k] = (I(lo, hi), model.timed(model.legs[k].duration))
+
+    def turn_time(self, i: int):
+        sgn, a, b, _ = self.turns[i]
+        deg = self.I.pi() / self.I(180.0)
+        A = (self.I(a) * deg + self.D)
+        B = (self.I(b) * deg + self.D)
+        return self.I(sgn) * (B - A) / self.omega
+
+    def turn(self, i: int, centre, X, symbols, tight: bool = True, start=None):
+        """The turn onto leg ``i`` from the heading of the leg before: the arc's displacement
+        ``s R (cos a - cos b, sin b - sin a)`` added to the centre (no error), the box and
+        the symbols of the two headings; the arc's pieces for the detector (boxes and the
+        heading over each), for the box and for the centre."""
+        c, I = self.c, self.I
+        leg = self.model.legs[i]
+        deg = I.pi() / I(180.0)
+        if start is not None:  # arriving from a transition, heading start[0] within start[1]
+            from .lap_model import turn_angle
+            a0, A_in = start
+            delta = turn_angle(a0, leg.heading)
+            spread = max(abs(A_in.lb() / deg.lb() - a0), abs(A_in.ub() / deg.lb() - a0))
+            turn = None if self.model.vehicle.instant else (
+                1.0 if delta > 0 else -1.0, a0, a0 + delta,
+                abs(delta) > spread + self.D.ub() / deg.lb() + 1e-9)
+        else:
+            turn = self.turns.get(i)
+        if turn is None:
+            return centre, X, symbols, (), ()
+        sgn, a, b, sure = turn
+        if not sure:
+            raise _Fail(NO_BOUNCE, f"leg {leg.source} -> {leg.target}: the turn's direction "
+                        "depends on the heading errors")
+        n = len(self.model.legs)
+        A0, B0 = I(a) * deg, I(b) * deg
+        A, B = A0 + self.D, B0 + self.D
+        if start is not None:
+            A = start[1]  # the arrival's heading, about A0
+        sR = I(sgn) * self.R
+
+        def disp(Aa, Bb):
+            return (sR * (c.cos(Aa) - c.cos(Bb)), sR * (c.sin(Bb) - c.sin(Aa)))
+
+        def arc_pieces(P, Aa, Bb, form=None):
+            length = abs(b - a) * math.pi / 180.0 * self.R.ub()
+            m = max(2, int(math.ceil(length / self.grid.cell)))
+            out = []
+            for k in range(m):
+                L = I(k / m, (k + 1) / m)
+                Phi = Aa + L * (Bb - Aa)
+                dx, dy = disp(Aa, Phi)
+                mv = None
+                if form is not None:  # the piece's points: centre' + J theta + extra
+                    Pm = A0 + I(L.mid()) * (B0 - A0)
+                    cx, cy = disp(A0, Pm)
+                    qc = (form[0][0] + cx, form[0][1] + cy)
+                    mv = (qc, form[1], (dx - cx + self.T_err, dy - cy + self.T_err))
+                out.append(((P[0] + dx + self.T_err, P[1] + dy + self.T_err),
+                            (c.sin(Phi), c.cos(Phi)), mv))
+            return out
+
+        arc = arc_pieces(X, A, B, (centre, dict(symbols)) if tight else None)
+        arc_c = arc_pieces(centre, A0, B0)
+        dc = disp(A0, B0)
+        centre = (centre[0] + dc[0], centre[1] + dc[1])
+        d = disp(A, B)
+        box = (X[0] + d[0] + self.T_err, X[1] + d[1] + self.T_err)
+        ua = (c.sin(A), c.cos(A))
+        ub = (c.sin(B), c.cos(B))
+        if start is None:
+            symbols = _add(dict(symbols), ("heading", (i - 1) % n),
+                           (-sR * ua[0], -sR * ua[1]), self.D)
+        else:
+            symbols = _add(dict(symbols), "arrival heading", (-sR * ua[0], -sR * ua[1]),
+                           A - A0)
+        symbols = _add(symbols, ("heading", i), (sR * ub[0], sR * ub[1]), self.D)
+        if self.T_err.ub() > 0.0:
+            symbols[("turn east", i)] = ((I(1.0), I(0.0)), self.T_err)
+            symbols[("turn north", i)] = ((I(0.0), I(1.0)), self.T_err)
+        X = self.tighten(centre, symbols, box) if tight else box
+        return centre, X, symbols, arc, arc_c
+
+    def keep(self, i: int, X):
+        if self.arrivals is not None:
+            old = self.arrivals.get(i)
+            self.arrivals[i] = X if old is None else (old[0] | X[0], old[1] | X[1])
+
+    def arrive(self, i: int, centre, X, symbols):
+        """From crossing leg ``i``'s crossings to its arrivals: on by the confirmation's
+        distance along the heading (the middle one for the centre)."""
+        if self.Delta.ub() <= 0.0:
+            self.keep(i, X)
+            return centre, X, symbols
+        I = self.I
+        u, up, ue = self.u[i], self.u_perp[i], self.u_exact[i]
+        m = I(self.delay_mid)
+        centre = (centre[0] + m * ue[0], centre[1] + m * ue[1])
+        symbols = _add(dict(symbols), ("heading", i), (self.Delta * up[0], self.Delta * up[1]),
+                       self.D)
+        symbols = _add(symbols, ("delay", i), u, self.Delta - m)
+        box = (X[0] + self.Delta * u[0], X[1] + self.Delta * u[1])
+        X = self.tighten(centre, symbols, box)
+        self.keep(i, X)
         return centre, X, symbols
 
     def tangent_angle(self, gx, gy):
@@ -455,6 +737,7 @@ class _Intervals:
                    ("depth", k): ((-u0[0] / gu, -u0[1] / gu), self.C)}
         Q = self.tighten(Qm, symbols, Q)
         phi0 = self.tangent_angle(gx, gy)
+        Qm, Q, symbols = self.arrive(k, Qm, Q, symbols)
         centre, X, symbols = self.flight(Qm, Q, symbols)
         dg = self.project(symbols["w"][0]) & self.factor_derivative(phi0, self.angles)
         if dg.is_empty():  # pragma: no cover - both enclose g'

@@ -16,7 +16,7 @@ import os
 import numpy as np
 import pytest
 
-from discover.certify import (NO_BOUNCE, NOT_CONTRACTION, certify_cycle, cycle_model,
+from discover.certify import (NO_BOUNCE, NOT_CONTRACTION, POINT, certify_cycle, cycle_model,
                               float_crossing, float_lap)
 from discover.intervals import BottomGrid
 from cli.main import main
@@ -86,7 +86,9 @@ def triangle():
 
 @pytest.fixture(scope="module")
 def certified(triangle, parabola_bottom):
-    return certify_cycle(triangle, "tri", parabola_bottom, heading_error=0.5, depth_error=0.01)
+    # the point vehicle: the independent float lap map below is one (instant turns, no delay)
+    return certify_cycle(triangle, "tri", parabola_bottom, heading_error=0.5, depth_error=0.01,
+                         vehicle=POINT)
 
 
 # --- an independent float lap map, from bathymetry.grid -------------------------------
@@ -210,7 +212,7 @@ def test_certified_lap_factor_brackets_finite_differences(certified, parabola_bo
 
 
 def test_exact_certificate_is_tight(triangle, parabola_bottom):
-    cert = certify_cycle(triangle, "tri", parabola_bottom)
+    cert = certify_cycle(triangle, "tri", parabola_bottom, vehicle=POINT)
     assert cert.certified
     lo, hi = cert.lap_factor_at_fixed_point
     fd, _ = independent_factor(parabola_bottom, TRI_LEGS, (-17.0, 33.0), eps=0.002)
@@ -242,13 +244,14 @@ cycles:
     - {from: c, to: d, heading: 180, until: {elapsed_as: [b, c]}}
     - {from: d, to: a, heading: 270, until: {crosses: 1.5, going: shallower}}
 """
-# as the certificate reads it: the elapsed_as leg lasts the b -> c leg's cost, 30 m at 1 m/s
+# as the point vehicle's certificate reads it: the elapsed_as leg lasts the b -> c leg's cost,
+# 30 m at 1 m/s
 ELL_LEGS = [(90, None, 30.0), (0, 3.0, "deeper"), (180, None, 30.0), (270, 1.5, "shallower")]
 
 
 def test_l_cycle_with_timed_legs_brackets_finite_differences():
     bottom = Bathymetry.from_function(separable, (-20, -20, 80, 80), 1.0)
-    cert = certify_cycle(parse_mission(ELL, "ell.yaml"), "ell", bottom, 0.5, 0.01)
+    cert = certify_cycle(parse_mission(ELL, "ell.yaml"), "ell", bottom, 0.5, 0.01, POINT)
     assert cert.certified, cert.reason
     lo, hi = cert.derivative
     assert 0 < lo <= hi < 1
@@ -280,12 +283,18 @@ def test_large_depth_error_is_not_certified(triangle, parabola_bottom):
 @pytest.mark.parametrize("text, cycle", [(OPPOSITE, "chord"), (BOWL3, "tri3")])
 @pytest.mark.parametrize("errors, resolution", [((0.0, 0.0), 1.0), ((0.5, 0.01), 1.0),
                                                 ((0.0, 0.0), 5.0), ((0.0, 0.0), 7.0)])
-def test_neutral_cycles_are_never_certified(text, cycle, errors, resolution):
-    """On coarse grids the interpolated circle is not quite one: still never certified."""
+@pytest.mark.parametrize("vehicle", [POINT, None])
+def test_neutral_cycles_are_never_certified(text, cycle, errors, resolution, vehicle):
+    """On coarse grids the interpolated circle is not quite one: still never certified. The
+    point vehicle's chords are the cycle's (its lap is an isometry: not a contraction); the
+    flown vehicle's turns shift the chords, an isometry too, which on the three headings
+    walks the vehicle round the bowl until a turn runs it ashore (no bounce)."""
     bottom = Bathymetry.from_function(bowl, (-60, -60, 60, 60), resolution)
-    cert = certify_cycle(parse_mission(text, "n.yaml"), cycle, bottom, *errors)
+    cert = certify_cycle(parse_mission(text, "n.yaml"), cycle, bottom, *errors,
+                         vehicle=vehicle)
     assert not cert.certified
-    assert cert.failed == NOT_CONTRACTION
+    if vehicle is POINT or text is OPPOSITE:
+        assert cert.failed == NOT_CONTRACTION
     assert cert.lap_factor is None and cert.capture_radius is None
 
 
@@ -310,7 +319,8 @@ def test_unknown_ground_before_the_isobath_is_no_bounce(triangle, parabola_botto
     gx, gy = np.meshgrid(parabola_bottom.x, parabola_bottom.y)
     z[(np.abs(gx - 0.0) < 1.5) & (gy > 45) & (gy < 55)] = np.nan  # on the way a -> b
     grid = BottomGrid(parabola_bottom.x, parabola_bottom.y, z)
-    cert = certify_cycle(triangle, "tri", grid)
+    # the point vehicle: the patch is on its path (the flown one turns 9 m away from it)
+    cert = certify_cycle(triangle, "tri", grid, vehicle=POINT)
     assert not cert.certified and cert.failed == NO_BOUNCE and "unknown" in cert.reason
 
 
@@ -350,8 +360,9 @@ def test_cli_certifies_and_writes_stability(mission_file, tmp_path, capsys):
     out_dir = tmp_path / "out"
     out_dir.mkdir()
     target = out_dir / "tri_certified.yaml"
-    code = main(["certify", str(mission_file), "--heading-error", "0.5", "--depth-error",
-                 "0.01", "-o", str(target), "--json"])
+    # (the vehicle that flies, whose turns and confirmation the errors add to: 0.2 deg, 5 mm)
+    code = main(["certify", str(mission_file), "--heading-error", "0.2", "--depth-error",
+                 "0.005", "-o", str(target), "--json"])
     doc = json.loads(capsys.readouterr().out)
     assert code == 0
     assert doc["status"] == "certified"
@@ -420,7 +431,7 @@ def test_land_before_the_isobath_is_no_bounce(triangle, parabola_bottom):
     gx, gy = np.meshgrid(parabola_bottom.x, parabola_bottom.y)
     z[(np.hypot(gx - 0.0, gy - 50.0) < 2.0)] = -0.5
     grid = BottomGrid(parabola_bottom.x, parabola_bottom.y, z)
-    cert = certify_cycle(triangle, "tri", grid)
+    cert = certify_cycle(triangle, "tri", grid, vehicle=POINT)  # the islet is on its path
     assert not cert.certified and cert.failed == NO_BOUNCE and "land" in cert.reason
 
 
@@ -454,7 +465,9 @@ def test_agrees_with_discovery_on_its_synthetic_bay():
         for i, (h, g) in enumerate(zip(found.headings, found.goings)))
     mission = parse_mission(f"gozone: 1\nname: t\nzones: {{{zones}}}\ncycles:\n  c:\n{legs}\n",
                             "t.yaml")
-    cert = certify_cycle(mission, "c", bottom, heading_error=0.5, depth_error=0.02)
+    # discovery's lap map is the point vehicle's
+    cert = certify_cycle(mission, "c", bottom, heading_error=0.5, depth_error=0.02,
+                         vehicle=POINT)
     assert cert.certified, cert.reason
     lo, hi = cert.lap_factor
     assert lo - 1e-6 <= found.lap_factor <= hi + 1e-6
@@ -499,7 +512,7 @@ def test_a_lap_that_flips_the_side_is_certified_with_a_negative_lap_factor(tmp_p
         f"going: {'deeper' if g > 0 else 'shallower'}}}}}"
         for i, (h, g) in enumerate(zip(found.headings, found.goings)))
     text = f"gozone: 1\nname: flip\nzones: {{{zones}}}\ncycles:\n  c:\n{legs}\n"
-    cert = certify_cycle(parse_mission(text, "flip.yaml"), "c", bottom)
+    cert = certify_cycle(parse_mission(text, "flip.yaml"), "c", bottom, vehicle=POINT)
     assert cert.certified, cert.reason
     lo, hi = cert.derivative
     assert -1 < lo <= hi < 0
@@ -511,11 +524,11 @@ def test_a_lap_that_flips_the_side_is_certified_with_a_negative_lap_factor(tmp_p
     write_geotiff(tmp_path / "lake.tif", bottom)
     path = tmp_path / "flip.yaml"
     path.write_text(text.replace("name: flip\n", "name: flip\nbathymetry: lake.tif\n"))
-    assert main(["certify", str(path), "--json"]) == 0
+    assert main(["certify", str(path), "--json", "--vehicle", "point"]) == 0
     doc = json.loads(capsys.readouterr().out)
     jlo, jhi = doc["cycles"][0]["lap_factor"]
     assert jlo <= jhi < 0 and jlo == pytest.approx(lo, abs=1e-5)
-    assert main(["certify", str(path)]) == 0
+    assert main(["certify", str(path), "--vehicle", "point"]) == 0
     out = capsys.readouterr().out
     assert f"lap factor in [{jlo:.4g}, {jhi:.4g}]" in out and "changes side" in out
     assert "constant per leg" in out and "instantly" in out
