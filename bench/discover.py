@@ -17,9 +17,11 @@ shore, 5 cm of depth per metre, the 3 m isobath) sampled at N x N nodes. "found"
 brute force's cycles that Go-Zone also finds (same track within 3 cells, Hausdorff distance):
 the target is all of them, and Go-Zone at least 100x faster on the 1000 x 1000 grid.
 
-A second table does the same on a lake of many basins (:func:`discover.synthetic.multi_basin`)
-and counts the *reference cycles found*: the brute force's cycles that an independent vehicle
-confirms, found by the lap map and kept by discover's default filters.
+A second table does the same on a lake of many basins (:func:`discover.synthetic.multi_basin`,
+a 5 km lake of 12 basins) and on a real survey (the Salish Sea) and counts the *reference cycles
+found*: the brute force's cycles that an independent point vehicle (``tests/point_vehicle.py``)
+confirms, found by gozone discover with its default filters; discover's whole search is timed
+against the brute force's in the same run.
 
 Usage: ``.venv/bin/python bench/discover.py [--quick] [--basins N ...] [--basins-only]
 [--out docs/benchmarks.md]``
@@ -112,132 +114,128 @@ def case(n: int, lists, repeats: int, ref_repeats: int):
             "ref_runs": ref_repeats, "our_runs": repeats}
 
 
-# -- many basins ---------------------------------------------------------------------------
+# -- many basins and a real survey ----------------------------------------------------------
 # A 5 km lake of 12 basins joined by 1.2 m shallows (discover.synthetic.multi_basin), its 2 m
-# isobath: cycles within one basin and across two. The brute force's cycles are the
-# candidates; the reference is those that an independent vehicle (Bathymetry.first_crossing,
-# the leg's crossing direction read from the water ahead, no Go-Zone code) flown from the
-# brute force's bounce and from perturbed starts sees converge to one cycle.
+# isobath, and the Salish Sea (tests/fixtures/salish_topobathy.nc) at 200 m. The brute
+# force's cycles are the candidates; the reference is those the independent point vehicle of
+# tests/point_vehicle.py (its own bilinear depths and ray march, no Go-Zone code) flies into
+# from the cycle's bounce and from two cells either side along the isobath. "Found" is what
+# gozone discover finds (its default filters, the model smoothed by two cells and the survey
+# as it is), matched by heading list and every zone within 3 cells of a reference bounce.
 
 MB_SIZE = 5000.0
 MB_ISOBATH = 2.0
 MB_SLOPE = 4.0 / (0.15 * MB_SIZE)
 MB_STARTS = 720  # brute-force starts spread along the isobath (60 a basin)
+SALISH = os.path.join(ROOT, "tests", "fixtures", "salish_topobathy.nc")
+SALISH_ISOBATH, SALISH_MIN_DEPTH = 200.0, 20.0
 
 
-def independent_cycle(bathy, headings, start, depth, min_depth=0.5, laps=30):
-    """Fly ``headings`` from ``start`` with the bathymetry's own ray march: the last lap's
-    bounces when the last two laps agree within a cell, else None."""
-    cell = min(bathy.resolution)
-    reach = float(np.hypot(bathy.bounds[2] - bathy.bounds[0], bathy.bounds[3] - bathy.bounds[1]))
-    p = np.asarray(start, dtype=float)
-    out = []
-    for _ in range(laps):
-        lap = []
-        for h in headings:
-            u = np.array([np.sin(np.radians(h)), np.cos(np.radians(h))])
-            ahead = bathy.depth(*(p + 0.5 * cell * u))
-            if not np.isfinite(ahead):
-                return None
-            going = "shallower" if ahead > depth else "deeper"
-            hit = bathy.first_crossing(p[0], p[1], h, depth, going, max_distance=reach,
-                                       step=0.25 * cell)
-            if hit is None:
-                return None
-            q = np.asarray(hit)
-            t = np.linspace(0.0, 1.0, max(2, int(np.hypot(*(q - p)) / (0.5 * cell))))
-            on_way = bathy.depth_many(p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1]))
-            if not (np.isfinite(on_way).all() and (on_way >= min_depth).all()):
-                return None  # the vehicle would stop in shallow water or on land
-            p = q
-            lap.append(q)
-        out.append(np.array(lap))
-    if np.hypot(*(out[-1] - out[-2]).T).max() > cell:
-        return None
-    return out[-1]
-
-
-def reference_cycles(bathy, candidates, depth):
-    """The brute force's cycles an independent vehicle confirms (distinct, converged)."""
-    cell = min(bathy.resolution)
-    confirmed = []
-    for c in candidates:
-        b0 = np.asarray(c.bounces[0], dtype=float)
-        ends = [independent_cycle(bathy, c.headings, b0 + off, depth)
-                for off in ((0.0, 0.0), (1.5 * cell, 0.0), (0.0, -1.5 * cell))]
-        if any(e is None for e in ends):
-            continue
-        tracks = [shapely.LineString(np.vstack([e, e[:1]])) for e in ends]
-        if max(tracks[0].hausdorff_distance(t) for t in tracks[1:]) > 2 * cell:
-            continue  # perturbed starts end elsewhere: not one stable cycle
-        if tracks[0].hausdorff_distance(shapely.LineString(c.track)) > 4 * cell:
-            continue  # converges, but not to what the brute force saw
-        if all(tracks[0].hausdorff_distance(t) > 2 * cell for _, t in confirmed):
-            confirmed.append((tuple(c.headings), tracks[0]))
-    return confirmed
-
-
-def multi_case(n: int, lists, repeats: int):
+def discover_candidates(bathy, lists, depth, min_depth=0.5):
+    """What gozone discover finds before its coverage choice (cli/survey.py's discover)."""
+    from discover.lapmap import Grid
     from discover.search import SearchOptions, search
+
+    grid = Grid(bathy)
+    model = grid.smoothed(2.0 * grid.cell)
+    return search(model, SearchOptions(isobaths=[depth], heading_lists=lists,
+                                       min_depth=min_depth), bottom=grid)
+
+
+def _same(headings, bounces, cycle, tol) -> bool:
+    if sorted(cycle.headings) != sorted(headings) or len(cycle.bounces) != len(bounces):
+        return False
+    a, b = np.asarray(bounces, dtype=float), np.asarray(cycle.bounces, dtype=float)
+    d = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+    return bool(d.min(axis=1).max() <= tol and d.min(axis=0).max() <= tol)
+
+
+def reference_case(name, bathy, lists, depth, *, min_depth, margin, starts_count, repeats,
+                   ref_repeats):
+    """Brute force (timed), the point vehicle's confirmation, discover (timed), matched."""
+    sys.path.insert(0, os.path.join(ROOT, "tests"))
+    from point_vehicle import confirmed_cycles
+
+    res = float(min(bathy.resolution))
+    bf = BruteForce(bathy, depth, margin=margin, min_depth=min_depth)
+    px = bf.band_pixels()
+    iso = Isobath(bathy, depth, min_depth=min_depth)  # only to spread the starts along it
+    s = np.linspace(0.0, iso.total_length, starts_count, endpoint=False)
+    e, nn, _ = iso.point(s)
+    rows, cols = (nn - bathy.y[0]) / res, (e - bathy.x[0]) / res
+    starts = sorted({tuple(int(v) for v in px[np.argmin(np.hypot(px[:, 0] - r, px[:, 1] - c))])
+                     for r, c in zip(rows, cols)})
+    spacing_px = iso.total_length / starts_count / res
+    ref_times = []
+    for _ in range(ref_repeats):
+        t0 = time.perf_counter()
+        brute = [c for hl in lists for c in bf.stable_cycles(
+            starts, hl, laps=LAPS, neighbourhood=max(6.0, 1.6 * spacing_px))]
+        ref_times.append(time.perf_counter() - t0)
+    ref = confirmed_cycles(bathy, brute, depth, min_depth)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        found = discover_candidates(bathy, lists, depth, min_depth)
+        times.append(time.perf_counter() - t0)
+    lap_times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        lap_found = [c for hl in lists for c in fixed_points(Isobath(bathy, depth,
+                                                                     min_depth=min_depth), hl)]
+        lap_times.append(time.perf_counter() - t0)
+    hits = sum(1 for h, b in ref if any(_same(h, b, c, 3 * res) for c in found))
+    ny, nx = bathy.depths.shape
+    return {"name": name, "shape": f"{nx} x {ny}", "res": res, "ref_starts": len(starts),
+            "lines": bf.lines_drawn, "brute": len(brute), "ref": len(ref), "found": hits,
+            "candidates": len(found), "lap_cycles": len(lap_found),
+            "ref_s": statistics.median(ref_times), "ref_spread": (min(ref_times),
+                                                                  max(ref_times)),
+            "ref_runs": ref_repeats, "our_s": statistics.median(times),
+            "our_spread": (min(times), max(times)), "our_runs": repeats,
+            "lap_s": statistics.median(lap_times)}
+
+
+def multi_case(n: int, lists, repeats: int, ref_repeats: int = 1):
     from discover.synthetic import multi_basin
 
     res = MB_SIZE / (n - 1) * (1 + 0.08)  # the lake plus its margin on n nodes
     bathy, _ = multi_basin(MB_SIZE, res)
     res = bathy.resolution[0]
-    bf = BruteForce(bathy, MB_ISOBATH, margin=0.75 * MB_SLOPE * res)
-    px = bf.band_pixels()
-    iso = Isobath(bathy, MB_ISOBATH)
-    s = np.linspace(0.0, iso.total_length, MB_STARTS, endpoint=False)
-    e, nn, _ = iso.point(s)
-    rows, cols = (nn - bathy.y[0]) / res, (e - bathy.x[0]) / res
-    starts = [tuple(int(v) for v in px[np.argmin(np.hypot(px[:, 0] - r, px[:, 1] - c))])
-              for r, c in zip(rows, cols)]
-    spacing_px = iso.total_length / MB_STARTS / res
-    t0 = time.perf_counter()
-    brute = [c for hl in lists for c in bf.stable_cycles(
-        starts, hl, laps=LAPS, neighbourhood=max(6.0, 1.6 * spacing_px))]
-    ref_s = time.perf_counter() - t0
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        found, our_starts = ours_at(bathy, lists, MB_ISOBATH)
-        times.append(time.perf_counter() - t0)
-    ref = reference_cycles(bathy, brute, MB_ISOBATH)
-    kept = search(bathy, SearchOptions(isobaths=[MB_ISOBATH], heading_lists=lists))
-
-    def hits(cycles):
-        tracks = [(tuple(c.headings), shapely.LineString(c.track)) for c in cycles]
-        return sum(1 for h, r in ref if any(
-            sorted(h) == sorted(hh) and r.hausdorff_distance(t) <= 3 * res
-            for hh, t in tracks))
-
-    return {"n": bathy.depths.shape[0], "res": res, "ref_starts": len(starts),
-            "our_starts": our_starts, "lines": bf.lines_drawn, "brute": len(brute),
-            "ref": len(ref), "lap_map": hits(found), "kept": hits(kept),
-            "kept_total": len(kept), "our_cycles": len(found), "ref_s": ref_s,
-            "our_s": statistics.median(times), "our_spread": (min(times), max(times)),
-            "our_runs": repeats}
+    return reference_case(f"many basins (12), {MB_ISOBATH:g} m", bathy, lists, MB_ISOBATH,
+                          min_depth=0.5, margin=0.75 * MB_SLOPE * res,
+                          starts_count=MB_STARTS, repeats=repeats, ref_repeats=ref_repeats)
 
 
-def ours_at(bathy, lists, depth):
-    iso = Isobath(bathy, depth)
-    found = [c for hl in lists for c in fixed_points(iso, hl)]
-    starts = int(sum(iso.length[iso.length >= 4 * iso.grid.cell] // iso.grid.cell))
-    return found, starts
+def salish_case(lists, repeats: int, ref_repeats: int):
+    from bathymetry import Bathymetry
+
+    bathy = Bathymetry.load(SALISH)
+    res = float(min(bathy.resolution))
+    z = np.asarray(bathy.depths, dtype=float)
+    gy, gx = np.gradient(z, res)
+    with np.errstate(invalid="ignore"):
+        near = np.isfinite(z) & (np.abs(z - SALISH_ISOBATH) < 50.0)
+    slope = float(np.nanmedian(np.hypot(gx, gy)[near]))  # the bottom's slope at the isobath
+    return reference_case(f"Salish Sea (real), {SALISH_ISOBATH:g} m", bathy, lists,
+                          SALISH_ISOBATH, min_depth=SALISH_MIN_DEPTH,
+                          margin=0.75 * slope * res, starts_count=240, repeats=repeats,
+                          ref_repeats=ref_repeats)
 
 
 def multi_table(rows) -> str:
-    lines = ["| grid | heading lists | starts (brute / ours) | brute force cycles / confirmed "
-             "by an independent vehicle | reference cycles found (lap map / after discover's "
-             "filters) | brute force s | Go-Zone s (median, min-max) | ratio |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| bottom | grid | heading lists | brute force starts | brute force cycles / "
+             "confirmed by the point vehicle (reference) | reference cycles found by discover "
+             "| brute force s | discover s (median, min-max) | ratio |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
+        ref = f"{r['ref_s']:.1f}" if r["ref_runs"] == 1 else \
+            f"{r['ref_s']:.1f} ({r['ref_spread'][0]:.1f}-{r['ref_spread'][1]:.1f})"
         lines.append(
-            f"| {r['n']} x {r['n']} ({r['res']:.2f} m) | {r['lists']} | {r['ref_starts']} / "
-            f"{r['our_starts']:,} | {r['brute']} / {r['ref']} | {r['lap_map']} of {r['ref']} / "
-            f"{r['kept']} of {r['ref']} | {r['ref_s']:.1f} | {r['our_s']:.3f} "
-            f"({r['our_spread'][0]:.3f}-{r['our_spread'][1]:.3f}) | "
-            f"{r['ref_s'] / r['our_s']:,.0f}x |")
+            f"| {r['name']} | {r['shape']} ({r['res']:,.2f} m) | {r['lists']} | "
+            f"{r['ref_starts']} | {r['brute']} / {r['ref']} | **{r['found']} of {r['ref']}** "
+            f"| {ref} | {r['our_s']:.2f} ({r['our_spread'][0]:.2f}-{r['our_spread'][1]:.2f}) "
+            f"| {r['ref_s'] / r['our_s']:,.0f}x |")
     return "\n".join(lines)
 
 
@@ -264,43 +262,70 @@ def main(argv=None):
     ap.add_argument("--out", default=os.path.join(ROOT, "docs", "benchmarks.md"),
                     help="benchmarks page whose section to write ('' to write nothing)")
     ap.add_argument("--basins", type=int, nargs="*", default=None, metavar="N",
-                    help="grid sizes of the many-basin lake (default 250 500 1000; --quick "
-                         "250)")
+                    help="grid sizes of the many-basin lake (default 250 1000; --quick 150)")
     ap.add_argument("--basins-only", action="store_true",
-                    help="only the many-basin table (its own section of the page)")
+                    help="only the many-basin and real-survey table (its own section)")
     args = ap.parse_args(argv)
     basins = args.basins if args.basins is not None else \
-        ([250] if args.quick else [250, 500, 1000])
+        ([150] if args.quick else [250, 1000])
     if basins:
         mrows = []
         for n in basins:
-            r = multi_case(n, LISTS, 1 if args.quick else 3)
+            r = multi_case(n, LISTS, 1 if args.quick else 3,
+                           3 if n <= 250 and not args.quick else 1)
             r["lists"] = len(LISTS)
             mrows.append(r)
-            print(f"  many basins {n} x {n}: brute force {r['ref_s']:.1f} s, Go-Zone "
-                  f"{r['our_s']:.3f} s, {r['lap_map']} / {r['kept']} of {r['ref']} reference "
-                  "cycles", file=sys.stderr)
+            print(f"  many basins {n} x {n}: brute force {r['ref_s']:.1f} s, discover "
+                  f"{r['our_s']:.2f} s, {r['found']} of {r['ref']} reference cycles found",
+                  file=sys.stderr)
+        from discover.search import heading_lists
+        lattice = heading_lists(45.0, (3, 4))  # discover's own lists on the real survey
+        r = salish_case(lattice, 1 if args.quick else 3, 1 if args.quick else 3)
+        r["lists"] = len(lattice)
+        mrows.append(r)
+        print(f"  Salish Sea: brute force {r['ref_s']:.1f} s, discover {r['our_s']:.2f} s, "
+              f"{r['found']} of {r['ref']} reference cycles found", file=sys.stderr)
         mout = multi_table(mrows)
+        try:
+            load = " / ".join(f"{v:.1f}" for v in os.getloadavg())
+        except OSError:
+            load = "unknown"
+        all_found = all(r["found"] == r["ref"] for r in mrows)
+        big = max(mrows[:-1], key=lambda r: r["res"] ** -1) if len(mrows) > 1 else mrows[0]
         mnote = (f"Measured {time.strftime('%Y-%m-%d')} on {os.cpu_count()} cores"
-                 f"{' (--quick)' if args.quick else ''}, one brute-force run, Go-Zone's "
-                 "median, while other work shared the machine. The bottom: "
-                 "discover.synthetic.multi_basin, a 5 km lake of 12 irregular basins joined by "
-                 "1.2 m shallows, its 2 m isobath; the brute force's starts are "
-                 f"{MB_STARTS} points along the isobath (60 a basin) and its neighbourhood "
-                 "1.6 start spacings. A reference cycle is a brute-force cycle that an "
-                 "independent vehicle (Bathymetry.first_crossing, each leg's crossing "
-                 "direction read from the water ahead) flown from its bounce and from two "
-                 "starts 1.5 cells off converges to, within 4 cells of what the brute force "
-                 "saw. Found: within 3 cells (Hausdorff), same heading list; 'after discover's "
-                 "filters' is discover.search with its default, scale-free filters.")
+                 f"{' (--quick)' if args.quick else ''}, load average {load} (1, 5, 15 min) "
+                 "at the end, while other work shared the machine: the brute force's median "
+                 "(min-max) where it ran more than once, discover's median (min-max) of "
+                 f"{mrows[0]['our_runs']} runs, both in the same run of the benchmark. The "
+                 "bottoms: discover.synthetic.multi_basin, a 5 km lake of 12 irregular basins "
+                 "joined by 1.2 m shallows, its 2 m isobath (1000 x 1000 nodes: cells of "
+                 "5.4 m); the Salish Sea (tests/fixtures/salish_topobathy.nc, 2.4 km cells), "
+                 "its 200 m isobath with a 20 m safety depth and discover's 148 lattice lists (45 deg). "
+                 "The brute force "
+                 "(discover/bruteforce.py, the report's) has "
+                 f"{MB_STARTS} starts spread along the lake's isobath (60 a basin; 240 on "
+                 "the Salish Sea), m = 10 laps, a neighbourhood of 1.6 start spacings. A "
+                 "reference cycle is a brute-force cycle that the point vehicle of "
+                 "tests/point_vehicle.py (its own bilinear depths and ray march, no Go-Zone "
+                 "code) flies into from the cycle's bounce and from two cells either side "
+                 "along the isobath, settling within 3 cells of what the brute force saw. "
+                 "Found: what gozone discover finds before its coverage choice (its default, "
+                 "scale-free filters; the bottom smoothed by two cells and the survey as it "
+                 "is both searched, capture measured), with the same heading list and every "
+                 "zone within 3 cells of a reference bounce; discover's time includes all of "
+                 "that (the lap map alone on the largest lake: "
+                 f"{big['lap_s']:.2f} s). Every reference cycle was "
+                 f"{'' if all_found else 'NOT '}found; on the largest lake discover is "
+                 f"{big['ref_s'] / big['our_s']:,.0f}x faster than the brute force (target "
+                 "100x).")
         print(mout)
         print(mnote)
         if args.out:
             sys.path.insert(0, HERE)
             from report import write_section
-            write_section("discover_basins", "## Discovery on many basins: reference cycles "
-                          "found (bench/discover.py --basins)\n\n" + mout + "\n\n" + mnote,
-                          args.out)
+            write_section("discover_basins", "## Discovery on many basins and a real survey: "
+                          "reference cycles found (bench/discover.py)\n\n" + mout + "\n\n"
+                          + mnote, args.out)
         if args.basins_only:
             return 0
     if args.quick:

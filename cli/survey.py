@@ -91,9 +91,10 @@ def register_discover(sub) -> None:
     c.add_argument("--min-capture", type=non_negative, default=None, metavar="M",
                    help="drop cycles whose capture radius is below this, metres (default: "
                         "5%% of the cycle's own shortest side, at least 1 cell)")
-    c.add_argument("--min-angle", type=non_negative, default=10.0, metavar="DEG",
+    c.add_argument("--min-angle", type=non_negative, default=5.0, metavar="DEG",
                    help="drop cycles with a leg meeting or leaving the isobath at a smaller "
-                        "angle, degrees (default 10; every chosen cycle is flown anyway)")
+                        "angle, degrees (default 5, above the +/-3 deg heading error a mission's "
+                        "safety assumes; every chosen cycle is flown anyway)")
     c.add_argument("--max-lap-factor", type=positive, default=0.9, metavar="K",
                    help="keep cycles whose lap factor is below this (default 0.9)")
     c.add_argument("--min-depth", type=non_negative, default=None, metavar="M",
@@ -118,7 +119,7 @@ def register_discover(sub) -> None:
 
 def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, swath=None,
              speed=1.0, max_lap=None, max_cycles=6, min_side=None, min_distance=None,
-             max_lap_factor=0.9, min_depth=0.5, min_capture=None, min_angle=10.0, smooth=None,
+             max_lap_factor=0.9, min_depth=0.5, min_capture=None, min_angle=5.0, smooth=None,
              map=map) -> dict:
     """The whole discovery on a loaded bathymetry; returns the pieces the command reports.
 
@@ -140,7 +141,7 @@ def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, sw
     from discover.coverage import choose, covered_fraction, footprint, navigable_area
     from discover.lapmap import Grid
     from discover.scale import SurveyScale
-    from discover.search import SearchOptions, capture_arcs, refine_on, rejection, search
+    from discover.search import SearchOptions, capture_arcs, rejection, search
     from discover.transitions import connect
 
     grid = Grid(bathy)
@@ -154,9 +155,10 @@ def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, sw
                             min_capture=min_capture, min_angle=min_angle, speed=speed,
                             max_lap=max_lap)
     rejected: list = []
-    candidates = search(model, options, map=map, rejected=rejected)
-    if model is not grid:  # zones where the legs settle on the bottom as it is
-        refine_on(grid, candidates, min_depth)
+    # the model's cycles with their zones where the legs settle on the bottom as it is, and
+    # the bottom as it is searched too (see discover.search.search)
+    candidates = search(model, options, map=map, rejected=rejected,
+                        bottom=grid if model is not grid else None)
     region = area if area is not None else navigable_area(grid, min_depth)
     # choose, then fly each chosen cycle in the project's simulator (supervisor, detector,
     # the Folaga's turns): a cycle the vehicle cannot keep (it drifts onto a shoal, its spread
@@ -224,7 +226,8 @@ def discover(bathy, *, isobaths, heading_lists=None, lattice=45.0, area=None, sw
         coverage = dict(coverage)
         coverage["fraction"] = covered_fraction(kept, region, swath)
         coverage["covered"] = coverage["fraction"] * coverage["area"]
-    capture_arcs(model, kept, min_depth)
+    capture_arcs(model, [c for c in kept if c.found_on != "survey"], min_depth)
+    capture_arcs(grid, [c for c in kept if c.found_on == "survey"], min_depth)
     return {"candidates": candidates, "cycles": kept, "transitions": transitions,
             "coverage": coverage, "area": region, "dropped": dropped, "grid": grid,
             "rejected": rejected, "failed": failed, "scale": scale, "swath": swath,

@@ -40,7 +40,8 @@ import numpy as np
 
 from .lapmap import GOING, Isobath, lap
 
-__all__ = ["Cycle", "fixed_points", "measure_capture", "capture_arcs_of", "refine"]
+__all__ = ["Cycle", "fixed_points", "measure_capture", "measure_isobath_capture",
+           "capture_arcs_of", "refine"]
 
 
 @dataclass
@@ -81,6 +82,9 @@ class Cycle:
     segs: tuple = ()  # the isobath segment of each zone (for the capture arcs)
     crossing_angle: float = 90.0  # degrees: the most grazing leg at a zone
     model_bounces: Optional[np.ndarray] = None  # where the smoothed model had them
+    found_on: str = ""  # "model" (the smoothed bottom) or "survey" (the bottom as it is)
+    isobath_capture: float = math.nan  # metres of isobath either side of its best zone whose
+    # starts converge (see measure_capture(along=True))
 
     @property
     def sides(self) -> np.ndarray:
@@ -249,19 +253,36 @@ def fixed_points(iso: Isobath, headings: Sequence[float], *, spacing: Optional[f
         e_, n_, seg0 = iso.point(np.array([star[k]]))
         segs = (int(seg0[0]),) + tuple(int(v) for v in r0.seg[k, :len(headings) - 1])
         out.append(Cycle(iso.depth, tuple(float(h) for h in headings), np.array(pts), goings,
-                         factor, segs=segs, crossing_angle=_crossing_angle(iso, headings, segs)))
+                         factor, segs=segs, crossing_angle=_crossing_angle(iso, headings, segs,
+                                                        np.array(pts))))
     return out
 
 
-def _crossing_angle(iso: Isobath, headings, segs) -> float:
+def _crossing_angle(iso: Isobath, headings, segs, bounces=None) -> float:
     """The smallest angle (degrees) between the isobath and a leg arriving at or leaving
     one of the zones: a grazing crossing is where a small heading or depth error moves a
-    bounce far (and where the detector may fire twice)."""
+    bounce far (and where the detector may fire twice).
+
+    The isobath's direction at a zone is the chord of its arc from two cells before the zone
+    to two cells after (on an open piece, as far as it goes): a single segment of the
+    marching squares turns by tens of degrees from one cell to the next where the contour
+    cuts the grid at a slant, which a vehicle's heading error does not see."""
     n = len(headings)
     worst = 90.0
+    half = 2.0 * iso.grid.cell
     for k in range(n):
-        te, tn = iso.tangent(np.array([segs[k]]))[0]
-        tau = math.degrees(math.atan2(te, tn))
+        seg = np.array([segs[k]])
+        tau = None
+        if bounces is not None:
+            c = iso.component[seg]
+            s0 = iso.param(seg, np.asarray(bounces)[k:k + 1, 0], np.asarray(bounces)[k:k + 1, 1])
+            ends = iso.arc_add(np.full(2, s0[0]), np.array([-half, half]), np.full(2, c[0]))
+            e, nn, _ = iso.point(ends)
+            if math.hypot(e[1] - e[0], nn[1] - nn[0]) > 0.5 * iso.grid.cell:
+                tau = math.degrees(math.atan2(e[1] - e[0], nn[1] - nn[0]))
+        if tau is None:
+            te, tn = iso.tangent(seg)[0]
+            tau = math.degrees(math.atan2(te, tn))
         for h in (headings[k - 1], headings[k]):  # arriving at zone k, leaving it
             a = abs(math.sin(math.radians(h - tau)))
             worst = min(worst, math.degrees(math.asin(min(1.0, a))))
@@ -274,7 +295,8 @@ def _rotate(seq, k):
 
 def measure_capture(iso: Isobath, cycle: Cycle, *, max_radius: Optional[float] = None,
                     rings: int = 16, angles: int = 24, tol: Optional[float] = None,
-                    laps: Optional[int] = None, arcs: bool = True) -> Cycle:
+                    laps: Optional[int] = None, arcs: bool = True,
+                    along: bool = False) -> Cycle:
     """Measure the capture radius (and the capture arcs) of ``cycle``; returns it, updated.
 
     For each zone, starts on ``rings`` circles (``angles`` points each) up to ``max_radius``
@@ -292,6 +314,15 @@ def measure_capture(iso: Isobath, cycle: Cycle, *, max_radius: Optional[float] =
     laps : int, optional
         Default: enough laps for an error of ``max_radius`` to shrink below ``tol`` at the
         cycle's lap factor, plus 3 (6 to 80).
+    along : bool
+        Also measure ``isobath_capture``: the largest ``r`` (up to ``max_radius``, steps of
+        half a cell, 64 at most) such that every start on the isobath within ``r`` of arc
+        either side of some zone converges: entered there, the cycle holds (a zone perched on
+        a corner of the isobath may hold its starts on one side only, the lap map's fixed
+        point is attracting all the same). A vehicle comes to a zone along a leg and meets the isobath there;
+        the disc also holds starts on the isobath's far side, which a leg from there crosses
+        the wrong way: in a corner of a basin, where two sides of the isobath meet, the disc
+        of a cycle that holds every start on its isobath can measure nil.
     """
     b = np.asarray(cycle.bounces, dtype=float)
     n = len(b)
@@ -312,7 +343,8 @@ def measure_capture(iso: Isobath, cycle: Cycle, *, max_radius: Optional[float] =
         dn = (radii[:, None] * np.cos(theta)[None, :]).ravel()
         e = np.concatenate([[b[z, 0]], b[z, 0] + de])
         nn = np.concatenate([[b[z, 1]], b[z, 1] + dn])
-        conv = _converges(iso, heads, goes, e, nn, target, tol, laps)
+        groups = np.concatenate([[-1], np.repeat(np.arange(rings), angles)])
+        conv = _converges(iso, heads, goes, e, nn, target, tol, laps, groups)
         if not conv[0]:
             per_zone.append(0.0)
             continue
@@ -322,21 +354,79 @@ def measure_capture(iso: Isobath, cycle: Cycle, *, max_radius: Optional[float] =
                         (0.0 if len(bad) else float(radii[-1])))
     cycle.capture_radii = tuple(per_zone)
     cycle.capture_radius = float(min(per_zone))
+    if along:
+        measure_isobath_capture(iso, cycle, max_radius=max_radius, tol=tol, laps=laps)
     if arcs:
         cycle.capture_arcs = _capture_arcs(iso, cycle, tol, laps, 4 * max_radius)
     return cycle
 
 
+def measure_isobath_capture(iso: Isobath, cycle: Cycle, *, max_radius: float,
+                            tol: Optional[float] = None, laps: Optional[int] = None) -> Cycle:
+    """Measure ``cycle.isobath_capture`` alone (see :func:`measure_capture`, ``along``):
+    starts on the isobath, steps of half a cell (64 at most) up to ``max_radius`` either
+    side of each zone."""
+    tol = float(tol or 0.5 * iso.grid.cell)
+    max_radius = float(max_radius)
+    if laps is None:
+        k = min(max(cycle.lap_factor, 0.02), 0.99)
+        laps = int(np.clip(math.ceil(math.log(tol / max(max_radius, tol * 1.01)) / math.log(k))
+                           + 3, 6, 80))
+    step = max(0.5 * iso.grid.cell, max_radius / 64.0)
+    cycle.isobath_capture = _capture_along(
+        iso, cycle, np.arange(1, int(max_radius / step) + 1) * step, tol, laps)
+    return cycle
+
+
+def _capture_along(iso: Isobath, cycle: Cycle, radii: np.ndarray, tol: float,
+                   laps: int) -> float:
+    """Per zone, the largest of ``radii`` such that every start on the isobath at most that
+    far along it either side of the zone converges (0 when the zone itself does not); the
+    cycle's is its best zone's."""
+    b = np.asarray(cycle.bounces, dtype=float)
+    n = len(b)
+    if len(cycle.segs) != n:
+        return math.nan
+    m = len(radii)
+    best = 0.0
+    for z in range(n):
+        seg = np.array([cycle.segs[z]])
+        c = iso.component[seg]
+        s0 = iso.param(seg, b[z:z + 1, 0], b[z:z + 1, 1])
+        offs = np.concatenate([radii, -radii])
+        s = iso.arc_add(np.full(len(offs), s0[0]), offs, np.full(len(offs), c[0]))
+        e, nn, _ = iso.point(s)
+        target = np.roll(b, -(z + 1), axis=0)
+        conv = _converges(iso, _rotate(cycle.headings, z), _rotate(cycle.goings, z),
+                          np.concatenate([b[z:z + 1, 0], e]),
+                          np.concatenate([b[z:z + 1, 1], nn]), target, tol, laps,
+                          np.concatenate([[-1], np.arange(m), np.arange(m)]))
+        if not conv[0]:
+            continue
+        ok = conv[1:1 + m] & conv[1 + m:]
+        bad = np.nonzero(~ok)[0]
+        best = max(best, float(radii[-1]) if not len(bad) else
+                   (float(radii[bad[0] - 1]) if bad[0] > 0 else 0.0))
+    return best
+
+
 def _converges(iso: Isobath, headings, goings, east, north, target, tol: float,
-               laps: int) -> np.ndarray:
+               laps: int, groups: Optional[np.ndarray] = None) -> np.ndarray:
     """Which starts, flying ``laps`` laps at most, end a lap with every bounce within ``tol``
-    of ``target`` (the cycle's bounces in flying order). Starts stop once they converge or
-    are lost, so that a strongly contracting cycle costs a few laps only."""
+    of ``target`` (the cycle's bounces in flying order). Starts stop once they converge, are
+    lost, or settle elsewhere (a lap repeating the one before within a thousandth of ``tol``,
+    away from the target), so that a strongly contracting cycle costs a few laps only.
+
+    ``groups`` (optional, one integer per start, e.g. a ring of a capture disc; -1: always
+    flown) says what the caller reads: once a start of group ``g`` is known not to converge,
+    the starts of groups above ``g`` are not flown further (reported as not converging)."""
     n = len(headings)
     e = np.asarray(east, dtype=float).copy()
     nn = np.asarray(north, dtype=float).copy()
     conv = np.zeros(len(e), dtype=bool)
     active = np.arange(len(e))
+    prev = None
+    worst = np.inf  # the lowest group with a start known not to converge
     for _ in range(laps):
         if not len(active):
             break
@@ -345,8 +435,25 @@ def _converges(iso: Isobath, headings, goings, east, north, target, tol: float,
             err = np.hypot(res.east - target[:, 0], res.north - target[:, 1]).max(axis=1)
         done = res.ok & (err <= tol)
         conv[active[done]] = True
+        failed = ~res.ok
+        if prev is not None:
+            with np.errstate(invalid="ignore"):
+                still = np.hypot(res.east - prev[0][active], res.north - prev[1][active]) \
+                    .max(axis=1) <= 1e-3 * tol
+            failed |= res.ok & ~done & still
+        if prev is None:
+            prev = (np.full((len(e), n), np.nan), np.full((len(e), n), np.nan))
+        prev[0][active], prev[1][active] = res.east, res.north
         e[active], nn[active] = res.east[:, -1], res.north[:, -1]
-        active = active[res.ok & ~done]
+        if groups is not None and failed.any():
+            g = groups[active[failed]]
+            g = g[g >= 0]
+            if len(g):
+                worst = min(worst, int(g.min()))
+        keep = ~done & ~failed
+        if groups is not None and np.isfinite(worst):
+            keep &= groups[active] <= worst
+        active = active[keep]
     return conv
 
 
@@ -369,7 +476,7 @@ def refine(iso: Isobath, cycle: Cycle, *, laps: int = 40) -> bool:
 
     From the model's first zone, ``laps`` laps are flown with the cycle's legs (instant turns,
     exact headings); if the last two laps agree within half a cell and the settled bounces
-    are within half the capture radius of the model's, they become the zones (the model's
+    are within half the capture radius (disc or along the isobath, the larger) of the model's, they become the zones (the model's
     are kept in ``model_bounces``). Otherwise nothing changes.
     """
     b = np.asarray(cycle.bounces, dtype=float)
@@ -382,7 +489,7 @@ def refine(iso: Isobath, cycle: Cycle, *, laps: int = 40) -> bool:
     if np.hypot(*(last - prev).T).max() > 0.5 * iso.grid.cell:
         return False
     settled = np.vstack([last[-1:], last[:-1]])
-    limit = 0.5 * cycle.capture_radius if math.isfinite(cycle.capture_radius) else 0.0
+    limit = 0.5 * float(np.nanmax([cycle.capture_radius, cycle.isobath_capture, 0.0]))
     if np.hypot(*(settled - b).T).max() > limit:
         return False
     if cycle.model_bounces is None:

@@ -16,10 +16,14 @@ grid's cell and the survey's extent) unless given in metres, so that a shape sca
 the same cycles; a lap longer than ``max_lap`` seconds at ``speed`` is dropped too.
 
 Cycles with a grazing crossing (a leg meeting or leaving the isobath at less than
-``min_angle`` degrees: there a small heading or depth error moves the bounce far) and cycles
-whose capture radius is below ``min_capture`` (a cycle sitting on a corner of the map,
-where nearby starts leave it) or whose lap factor is above ``max_lap_factor`` are not stable
-enough to fly and are dropped too.
+``min_angle`` degrees, 5 by default, above the +/-3 deg heading error a mission's safety
+assumes: there a small heading or depth error moves the bounce far), cycles whose lap factor
+is above ``max_lap_factor`` and cycles that do not hold their starts are not stable enough to
+fly and are dropped too. A cycle holds its starts when its capture disc
+(:attr:`Cycle.capture_radius`) or, failing that, its capture along the isobath
+(:attr:`Cycle.isobath_capture`: starts on the isobath either side of its best zone) reaches
+``min_capture`` (by default :func:`capture_floor`); the disc alone measures nil on a cycle
+whose zone sits in a corner of a basin, where the disc holds the isobath's far side too.
 
 Heading lists from a lattice (``lattice`` degrees apart, lists of 3 and 4) skip what cannot
 close or is neutral: a heading repeated or reversed by the next leg (the vehicle comes back
@@ -47,7 +51,8 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from .cycles import Cycle, capture_arcs_of, fixed_points, measure_capture, refine
+from .cycles import (Cycle, capture_arcs_of, fixed_points, measure_capture,
+                     measure_isobath_capture, refine)
 from .lapmap import Grid, Isobath
 from .scale import SurveyScale
 
@@ -78,7 +83,8 @@ def rejection(cycle, reason: str, value=None, limit=None, detail: str = "") -> d
 
     return {"isobath": float(cycle.isobath), "headings": [float(h) for h in cycle.headings],
             "reason": reason, "value": num(value), "limit": num(limit),
-            "detail": detail or REASONS.get(reason, reason)}
+            "detail": detail or REASONS.get(reason, reason),
+            "bounces": [[round(float(e), 3), round(float(n), 3)] for e, n in cycle.bounces]}
 
 
 @dataclass
@@ -123,7 +129,7 @@ class SearchOptions:
     min_side: Optional[float] = None
     min_distance: Optional[float] = None
     min_capture: Optional[float] = None
-    min_angle: float = 10.0
+    min_angle: float = 5.0
     max_cycles: Optional[int] = None
     speed: float = 1.0
     max_lap: Optional[float] = None
@@ -240,12 +246,12 @@ def grid_token(grid: Grid) -> str:
     return h.hexdigest()
 
 
-def search_task(grid: Grid, token: str, options: SearchOptions, task) -> tuple:
-    """One task: the stable cycles of some heading lists on one isobath (capture measured).
+def find_task(grid: Grid, token: str, options: SearchOptions, task) -> tuple:
+    """The stable cycles of some heading lists on one isobath, through the filters that
+    need no flight (lap factor, side, angle, lap time); capture not measured.
 
-    ``options`` has its lengths resolved (:meth:`SearchOptions.scaled`). Returns ``(kept,
-    rejected)``: the cycles that pass the per-cycle filters, and a :func:`rejection` record
-    for each one that does not.
+    ``options`` has its lengths resolved (:meth:`SearchOptions.scaled`). Returns ``(found,
+    rejected)``, a :func:`rejection` record for each cycle dropped.
     """
     depth, lists = task
     iso = _isobath(grid, token, depth, options.min_depth)
@@ -267,24 +273,54 @@ def search_task(grid: Grid, token: str, options: SearchOptions, task) -> tuple:
                 rejected.append(rejection(c, "lap_time", c.period(options.speed),
                                           options.max_lap))
                 continue
-            measure_capture(iso, c, arcs=False, max_radius=min(0.5 * side,
-                                                               options.max_capture))
-            floor = options.min_capture if options.min_capture is not None else \
-                capture_floor(iso.grid.cell, side)
-            if c.capture_radius >= floor:
-                found.append(c)
-            else:
-                rejected.append(rejection(c, "capture", c.capture_radius, floor))
+            found.append(c)
     return found, rejected
 
 
+def capture_task(grid: Grid, token: str, options: SearchOptions, cycles) -> tuple:
+    """The capture filter on ``cycles`` (found on ``grid``): the disc measured, and when it
+    is below the floor the capture along the isobath; returns ``(kept, rejected)``."""
+    kept, rejected = [], []
+    for c in cycles:
+        iso = _isobath(grid, token, c.isobath, options.min_depth)
+        side = float(c.sides.min())
+        reach = min(0.5 * side, options.max_capture)
+        measure_capture(iso, c, arcs=False, max_radius=reach)
+        floor = options.min_capture if options.min_capture is not None else \
+            capture_floor(iso.grid.cell, side)
+        if not c.capture_radius >= floor:  # the disc fails: the isobath may hold
+            measure_isobath_capture(iso, c, max_radius=reach)
+        if c.capture_radius >= floor or c.isobath_capture >= floor:
+            kept.append(c)
+        else:
+            rejected.append(rejection(c, "capture", np.nanmax(
+                [c.capture_radius, c.isobath_capture]), floor))
+    return kept, rejected
+
+
+def search_task(grid: Grid, token: str, options: SearchOptions, task) -> tuple:
+    """One task: the stable cycles of some heading lists on one isobath, every per-cycle
+    filter applied (capture measured); returns ``(kept, rejected)``."""
+    found, rejected = find_task(grid, token, options, task)
+    kept, dropped = capture_task(grid, token, options, found)
+    return kept, rejected + dropped
+
+
 def search(bathymetry, options: SearchOptions, map: Callable = map,
-           rejected: Optional[list] = None) -> list:
+           rejected: Optional[list] = None, bottom=None) -> list:
     """Every stable cycle of ``bathymetry`` for ``options``, filtered (see the module).
 
     Parameters
     ----------
     bathymetry : Bathymetry or Grid
+        The bottom searched: a smoothed model of the survey, or the survey itself.
+    bottom : Bathymetry or Grid, optional
+        The survey as it is, when ``bathymetry`` is its smoothed model: the model's cycles
+        are moved to where their legs settle on it (:func:`discover.cycles.refine`), it is
+        searched too, and a cycle found on both is kept as the survey has it (the model's
+        smoothing rounds a basin's corners and shortens a short side, and can lose a cycle
+        the bottom as it is holds; the survey's own noise breaks some of its lap maps, which
+        the model finds). ``found_on`` says which bottom gave each cycle.
     options : SearchOptions
     map : callable
         ``map(fn, items)`` returning the results in order: the builtin, or a Dask
@@ -308,16 +344,85 @@ def search(bathymetry, options: SearchOptions, map: Callable = map,
     for hl in lists:
         groups.setdefault(hl[0], []).append(hl)
     tasks = [(float(d), groups[h]) for d in options.isobaths for h in sorted(groups)]
-    fn = functools.partial(search_task, grid, grid_token(grid), options)
-    parts = list(map(fn, tasks))
-    cycles = [c for kept, _ in parts for c in kept]
+    survey = None if bottom is None else \
+        (bottom if isinstance(bottom, Grid) else Grid(bottom))
+    if survey is not None and survey is not grid:
+        cycles, dropped = _both(grid, survey, options, tasks, map)
+    else:
+        fn = functools.partial(search_task, grid, grid_token(grid), options)
+        parts = list(map(fn, tasks))
+        cycles = [c for kept, _ in parts for c in kept]
+        dropped = [r for _, out in parts for r in out]
+        for c in cycles:
+            c.found_on = "survey" if survey is not None else c.found_on
     if rejected is not None:
-        rejected.extend(r for _, dropped in parts for r in dropped)
+        rejected.extend(dropped)
     cycles = filter_cycles(cycles, min_distance=options.min_distance,
                            max_cycles=options.max_cycles, rejected=rejected)
     for k, c in enumerate(cycles, start=1):
         c.id = f"c{k}"
     return cycles
+
+
+def _same_cycle(a_headings, a_bounces, b_headings, b_bounces, tol: float) -> bool:
+    """One cycle twice: the same heading list and every zone of one within ``tol`` of a
+    zone of the other, both ways."""
+    if tuple(a_headings) != tuple(b_headings):
+        return False
+    a = np.asarray(a_bounces, dtype=float)
+    b = np.asarray(b_bounces, dtype=float)
+    if not len(a) or not len(b):
+        return False
+    d = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+    return bool(d.min(axis=1).max() <= tol and d.min(axis=0).max() <= tol)
+
+
+def _both(model: Grid, survey: Grid, options: SearchOptions, tasks, map) -> tuple:
+    """The cycles of the model and of the survey (see :func:`search`), each found once:
+    both bottoms are searched through the filters that need no flight, a model cycle the
+    survey repeats (same heading list, every zone within three cells) gives way to the
+    survey's, and the capture is measured once per cycle, on the bottom that gave it; the
+    model's own cycles are then refined on the survey. Returns ``(kept, rejected)``, each
+    cycle accounted for once."""
+    mtoken, stoken = grid_token(model), grid_token(survey)
+    mparts = list(map(functools.partial(find_task, model, mtoken, options), tasks))
+    sparts = list(map(functools.partial(find_task, survey, stoken, options), tasks))
+    tol = 3.0 * survey.cell  # the model's zones are a smoothing's width off the survey's
+    sfound = [c for f, _ in sparts for c in f]
+
+    def repeated(h, b, pool):
+        return any(_same_cycle(h, b, o.headings, o.bounces, tol) for o in pool)
+
+    own = [[c for c in f if not repeated(c.headings, c.bounces, sfound)] for f, _ in mparts]
+    skept = list(map(functools.partial(capture_task, survey, stoken, options),
+                     [f for f, _ in sparts]))
+    mkept = list(map(functools.partial(capture_task, model, mtoken, options), own))
+    kept = []
+    for k, _ in skept:
+        for c in k:
+            c.found_on = "survey"
+            kept.append(c)
+    model_kept = []
+    for k, _ in mkept:
+        for c in k:
+            c.found_on = "model"
+            refine(_isobath(survey, stoken, c.isobath, options.min_depth), c)
+            model_kept.append(c)
+    kept += model_kept
+    srecs = [r for _, rs in sparts for r in rs] + [r for _, rs in skept for r in rs]
+    mrecs = [r for _, rs in mparts for r in rs] + [r for _, rs in mkept for r in rs]
+    out = [r for r in srecs  # the survey dropped it, the model keeps it: not dropped
+           if not any(_same_cycle(r["headings"], r["bounces"], c.headings,
+                                  c.model_bounces if c.model_bounces is not None
+                                  else c.bounces, tol) for c in model_kept)]
+    for r in mrecs:  # the model dropped it: unless the survey found it (kept or dropped)
+        if repeated(r["headings"], r["bounces"], sfound):
+            continue
+        if any(_same_cycle(r["headings"], r["bounces"], q["headings"], q["bounces"], tol)
+               for q in srecs):
+            continue
+        out.append(r)
+    return kept, out
 
 
 def capture_arcs(bathymetry, cycles: Sequence[Cycle], min_depth: float = 0.5) -> None:
