@@ -819,12 +819,15 @@ def _counted(mapper, progress):
     def counted(fn, items):
         items = list(items)
         total = len(items)
-        progress.count(0, total, "search tasks")
+        # the search's first pass finds the cycles, its second measures their capture
+        what = "capture tasks" if items and isinstance(items[0], tuple) and len(items[0]) == 3 \
+            and getattr(items[0][0], "__name__", "") == "capture_task" else "search tasks"
+        progress.count(0, total, what)
         if mapper is map:
             out = []
             for k, item in enumerate(items, 1):
                 out.append(fn(item))
-                progress.count(k, total, "search tasks")
+                progress.count(k, total, what)
             return out
         import inspect
         try:
@@ -833,6 +836,5 @@ def _counted(mapper, progress):
             reports = False
         if not reports:  # an executor without progress reports: the elapsed time only
             return mapper(fn, items)
-        return mapper(fn, items, progress=lambda done, n: progress.count(done, n,
-                                                                         "search tasks"))
+        return mapper(fn, items, progress=lambda done, n: progress.count(done, n, what))
     return counted

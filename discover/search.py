@@ -20,10 +20,12 @@ Cycles with a grazing crossing (a leg meeting or leaving the isobath at less tha
 assumes: there a small heading or depth error moves the bounce far), cycles whose lap factor
 is above ``max_lap_factor`` and cycles that do not hold their starts are not stable enough to
 fly and are dropped too. A cycle holds its starts when its capture disc
-(:attr:`Cycle.capture_radius`) or, failing that, its capture along the isobath
-(:attr:`Cycle.isobath_capture`: starts on the isobath either side of its best zone) reaches
-``min_capture`` (by default :func:`capture_floor`); the disc alone measures nil on a cycle
-whose zone sits in a corner of a basin, where the disc holds the isobath's far side too.
+(:attr:`Cycle.capture_radius`) reaches ``min_capture`` (by default :func:`capture_floor`) or,
+failing that, its capture along the isobath (:attr:`Cycle.isobath_capture`: starts on the
+isobath either side of its best zone) reaches ``min_capture`` (by default a cell: the
+report's stable cycle is one its neighbouring starts converge to, and a cell is the grid's
+neighbour); the disc alone measures nil on a cycle whose zone sits in a corner of a basin,
+where the disc holds the isobath's far side too.
 
 Heading lists from a lattice (``lattice`` degrees apart, lists of 3 and 4) skip what cannot
 close or is neutral: a heading repeated or reversed by the next leg (the vehicle comes back
@@ -65,8 +67,9 @@ REASONS = {
     "lap_factor": "its lap factor is not below --max-lap-factor",
     "side": "a side is shorter than --min-side (m)",
     "angle": "a leg grazes the isobath, below --min-angle (deg)",
-    "capture": "its capture radius is below --min-capture (m; by default a cell and 5 % of "
-               "its shortest side)",
+    "capture": "it holds too few starts: its capture disc below --min-capture (m; by default "
+               "a cell and 5 % of its shortest side) and its capture along the isobath too "
+               "(by default a cell)",
     "lap_time": "a lap lasts longer than --max-lap (s)",
     "near_better": "it is within --min-distance of a better cycle (m, Hausdorff)",
     "coverage": "it adds too little of --area (fraction of the area)",
@@ -288,13 +291,19 @@ def capture_task(grid: Grid, token: str, options: SearchOptions, cycles) -> tupl
         measure_capture(iso, c, arcs=False, max_radius=reach)
         floor = options.min_capture if options.min_capture is not None else \
             capture_floor(iso.grid.cell, side)
-        if not c.capture_radius >= floor:  # the disc fails: the isobath may hold
-            measure_isobath_capture(iso, c, max_radius=reach)
-        if c.capture_radius >= floor or c.isobath_capture >= floor:
+        if c.capture_radius >= floor:
+            kept.append(c)
+            continue
+        # the disc fails: the isobath may hold (a zone in a basin's corner)
+        measure_isobath_capture(iso, c, max_radius=reach)
+        along = options.min_capture if options.min_capture is not None else iso.grid.cell
+        if c.isobath_capture >= along:
             kept.append(c)
         else:
-            rejected.append(rejection(c, "capture", np.nanmax(
-                [c.capture_radius, c.isobath_capture]), floor))
+            rejected.append(rejection(c, "capture", c.isobath_capture, along,
+                                      f"its capture disc ({c.capture_radius:.3g} m) is below "
+                                      f"{floor:.3g} m and its capture along the isobath "
+                                      f"({c.isobath_capture:.3g} m) below {along:.3g} m"))
     return kept, rejected
 
 
@@ -377,6 +386,14 @@ def _same_cycle(a_headings, a_bounces, b_headings, b_bounces, tol: float) -> boo
     return bool(d.min(axis=1).max() <= tol and d.min(axis=0).max() <= tol)
 
 
+def _on_either(model: tuple, survey: tuple, options: SearchOptions, item) -> tuple:
+    """``(task_fn, k, arg)``: ``task_fn`` (:func:`find_task` or :func:`capture_task`) on the
+    model (``k`` = 0) or on the survey (1), each a ``(grid, token)``."""
+    fn, k, arg = item
+    grid, token = survey if k else model
+    return fn(grid, token, options, arg)
+
+
 def _both(model: Grid, survey: Grid, options: SearchOptions, tasks, map) -> tuple:
     """The cycles of the model and of the survey (see :func:`search`), each found once:
     both bottoms are searched through the filters that need no flight, a model cycle the
@@ -385,8 +402,9 @@ def _both(model: Grid, survey: Grid, options: SearchOptions, tasks, map) -> tupl
     model's own cycles are then refined on the survey. Returns ``(kept, rejected)``, each
     cycle accounted for once."""
     mtoken, stoken = grid_token(model), grid_token(survey)
-    mparts = list(map(functools.partial(find_task, model, mtoken, options), tasks))
-    sparts = list(map(functools.partial(find_task, survey, stoken, options), tasks))
+    bottoms = functools.partial(_on_either, (model, mtoken), (survey, stoken), options)
+    parts = list(map(bottoms, [(find_task, k, t) for k in (0, 1) for t in tasks]))
+    mparts, sparts = parts[:len(tasks)], parts[len(tasks):]
     tol = 3.0 * survey.cell  # the model's zones are a smoothing's width off the survey's
     sfound = [c for f, _ in sparts for c in f]
 
@@ -394,9 +412,9 @@ def _both(model: Grid, survey: Grid, options: SearchOptions, tasks, map) -> tupl
         return any(_same_cycle(h, b, o.headings, o.bounces, tol) for o in pool)
 
     own = [[c for c in f if not repeated(c.headings, c.bounces, sfound)] for f, _ in mparts]
-    skept = list(map(functools.partial(capture_task, survey, stoken, options),
-                     [f for f, _ in sparts]))
-    mkept = list(map(functools.partial(capture_task, model, mtoken, options), own))
+    parts = list(map(bottoms, [(capture_task, 1, f) for f, _ in sparts]
+                     + [(capture_task, 0, f) for f in own]))
+    skept, mkept = parts[:len(sparts)], parts[len(sparts):]
     kept = []
     for k, _ in skept:
         for c in k:

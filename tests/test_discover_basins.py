@@ -38,8 +38,11 @@ def basins():
 
 @pytest.fixture(scope="module")
 def reference(basins):
-    """The brute force's cycles the independent vehicle confirms."""
-    bathy, polygons = basins
+    return brute_and_reference(*basins)
+
+
+def brute_and_reference(bathy, polygons):
+    """The brute force's cycles, and those the independent vehicle confirms."""
     cell = bathy.resolution[0]
     slope = 4.0 / (0.15 * SIZE)  # multi_basin's
     bf = BruteForce(bathy, ISOBATH, margin=0.75 * slope * cell)
