@@ -489,8 +489,8 @@ def _print(out, args, found, isobaths, written) -> None:
     lim = _limits(found, args)
     out.text(f"{args.bathymetry}: isobaths {', '.join(f'{d:g}' for d in isobaths)} m: "
              f"{len(found['candidates'])} stable cycles found, {len(cycles)} chosen")
-    capture = "5% of its shortest side" if lim["min_capture"] is None else \
-        f"{lim['min_capture']:g} m"
+    capture = "5% of its shortest side (along the isobath a cell)" \
+        if lim["min_capture"] is None else f"{lim['min_capture']:g} m"
     out.text(f"scale: cell {lim['cell']:g} m, extent {lim['extent']:g} m; min side "
              f"{lim['min_side']:g} m, min distance {lim['min_distance']:g} m, min capture "
              f"{capture}, max lap {lim['max_lap']:g} s at {lim['speed']:g} m/s, "
