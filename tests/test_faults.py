@@ -20,6 +20,10 @@ of the bundled missions ends in a safe stop, and clock jumps change nothing.
 - a shoreward leg whose echosounder dies anywhere along it stops before ``safety.min_depth``;
 - the Folaga model passes the same checks at three steps.
 
+The campaign flies as ``gozone simulate`` does: the plan's timeouts capped by the world
+proof, the set of possible positions kept on line (a lying sensor may end
+``sensor_inconsistent``); the Folaga model's runs go without the set.
+
 The table of outcomes in docs/runtime.md is this campaign's; rerun it with
 ``.venv/bin/python tests/test_faults.py --write-docs``.
 """
@@ -36,6 +40,7 @@ import numpy as np
 import pytest
 
 from gozone_runtime.simulate import SimOptions, simulate
+from gozone_runtime.where import PossiblePositions
 from petri.mission_net import build_mission_net
 from petri.world import mission_world, plan_timeouts
 from reasoning import Reasoner, load_mission
@@ -135,9 +140,17 @@ def mission_setup(name: str):
     plan = plan_timeouts(plan, mission, mission_world(mission, plan, bathy))
     net = build_mission_net(plan, mission)
     z = mission.zones[plan.start]
-    clean = simulate(net, (z.east, z.north), bathy, SimOptions(seed=SEED))
+    clean = simulate(net, (z.east, z.north), bathy, SimOptions(seed=SEED),
+                     where=PossiblePositions.of_mission(mission, plan, bathy))
     assert clean.status == "done", (name, clean.status, clean.cause)
     return mission, plan, net, bathy, (z.east, z.north), clean
+
+
+def online(name: str) -> PossiblePositions:
+    """A fresh set of possible positions for a run of a campaign mission: the campaign flies
+    as ``gozone simulate`` does, with the set kept on line (``sensor_inconsistent``)."""
+    mission, plan, _, bathy, _, _ = mission_setup(name)
+    return PossiblePositions.of_mission(mission, plan, bathy)
 
 
 def step_windows(net, clean) -> list:
@@ -164,7 +177,8 @@ def run_fault(name: str, kind: str, at: float):
     """One run of the campaign: its report, and the outcome row for the table."""
     mission, plan, net, bathy, start, clean = mission_setup(name)
     fault = parse_fault(KINDS[kind].format(T=f"{at:g}"))
-    report = simulate(net, start, bathy, SimOptions(seed=SEED, faults=(fault,)))
+    report = simulate(net, start, bathy, SimOptions(seed=SEED, faults=(fault,)),
+                      where=online(name))
     row = {"mission": name, "kind": kind, "at": at, "status": report.status,
            "cause": report.cause, "delay": None, "shift": None}
     if kind in CAUSE and report.status == "aborted":
@@ -305,7 +319,7 @@ def test_a_lying_sensor_on_a_shoreward_leg_keeps_the_vehicle_off_the_shallows(na
     for step, source, target, t0, t1 in shoreward_windows(name):
         at = round(t0 + 0.5, 1)
         report = simulate(net, start, bathy, SimOptions(
-            seed=SEED, faults=(parse_fault(fault.format(T=f"{at:g}")),)))
+            seed=SEED, faults=(parse_fault(fault.format(T=f"{at:g}")),)), where=online(name))
         # (a vehicle that runs off the survey finds no bottom: echosounder_lost is honest)
         assert report.status in ("done", "aborted", "grounded"), report.status
         worst.append(((source, target), min_true_depth(bathy, report, since=at),
