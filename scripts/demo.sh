@@ -51,7 +51,8 @@ $GZ simulate examples/ty_colo.yaml "$Q" --plot out/ty_colo.png --log out/ty_colo
 # What a SAFE mission looks like (examples/shoal.yaml): a cycle across a straight shore, sized
 # for the default errors, its shoreward leg's isobath with some 90 m of shoal beyond it. Its
 # world is SAFE and validate exits 0; then the same flight with a sounder that reads 1.5 m too
-# deep from the first West leg on: the capped timeout stops it on the shoal (exit 1, aborted).
+# deep from the first West leg on: aborted (exit 1) by the on-line set of possible positions,
+# which no position explains; without the set, the capped timeout stops it on the shoal.
 say gozone validate examples/shoal.yaml "\"loop shore 2 times\"" --plot out/shoal_world.png
 $GZ validate examples/shoal.yaml "loop shore 2 times" --plot out/shoal_world.png
 

@@ -232,8 +232,11 @@ def test_the_shoal_mission_flies_and_a_lying_sounder_stops_before_the_shore(shoa
     """Flown clean it is done; with the sounder reading 1.5 m too deep, or frozen, from the
     start of the first West leg, the vehicle never sees the 2 m isobath and is stopped by
     the capped timeout: aborted, never aground, the true depth under it never below
-    min_depth - 0.1 m, the drift to rest included."""
+    min_depth - 0.1 m, the drift to rest included. With the on-line set of possible positions
+    (as gozone simulate flies) the lie may be seen sooner: aborted no later, as safe."""
     from gozone_runtime.simulate import SimOptions, simulate
+    from gozone_runtime.where import PossiblePositions
+    from petri.world import plan_timeouts
 
     mission, plan, bathy, world = shoal
     start = (mission.zones["a"].east, mission.zones["a"].north)
@@ -258,6 +261,17 @@ def test_the_shoal_mission_flies_and_a_lying_sounder_stops_before_the_shore(shoa
         assert np.isfinite(depth).all()
         assert depth.min() >= mission.safety.min_depth - 0.1, (fault, depth.min())
         assert e[-1] < -20.0  # it did run onto the shoal, past the isobath it could not see
+        # as gozone simulate flies it, with the supervisor's on-line set of possible
+        # positions: the lie is seen earlier (sensor_inconsistent), the vehicle still stops
+        # short of the shallows
+        where = PossiblePositions.of_mission(mission, plan_timeouts(plan, mission, world),
+                                             bathy)
+        rep = simulate(net, start, bathy, SimOptions(seed=1, faults=(fault,)), where=where)
+        assert rep.status == "aborted" and rep.cause in ("sensor_inconsistent", "timeout")
+        assert rep.grounded is None and rep.ended_at <= began + cap + 1.0
+        tr = rep.trajectory.as_arrays()
+        depth = bathy.depth_many(np.asarray(tr["east"]), np.asarray(tr["north"]))
+        assert depth.min() >= mission.safety.min_depth - 0.1, (fault, depth.min())
 
 
 def test_a_hundred_flights_within_the_errors_end_done_inside_the_sets(shoal):
