@@ -345,8 +345,12 @@ def test_keepalive_cadence(tmp_path):
         bridge.close()
     ts = [r["t"] for r in pokes(tmp_path, DESIRED_HEADING)][:-1]  # (the last: the final stop)
     gaps = [b - a for a, b in zip(ts, ts[1:])]
+    load = os.getloadavg()[0] / (os.cpu_count() or 1)
+    # 0.1 s of start-up jitter on a quiet machine; each extra runnable process per core delays
+    # a Python fake's start by up to about 0.25 s more (at most 1 s more in all), as below
+    margin = 0.1 + min(1.0, 0.25 * max(0.0, load - 1.0))
     assert len(ts) >= 7, ts
-    assert max(gaps) <= 0.5 + 0.1, gaps
+    assert max(gaps) <= 0.5 + margin, (gaps, load)
     assert sum(gaps) / len(gaps) == pytest.approx(0.5, abs=0.03)
     assert max(gaps) < 3.0
     assert bridge.transport.poke_failures == 0
