@@ -644,7 +644,7 @@ def cmd_certify(args, out) -> int:
                 raise UsageError(f"{args.mission}: {exc}") from None
     transitions = certify_transitions(mission, results, args.heading_error)
     if args.output is not None:
-        write_stability(args.mission, args.output, mission, results)
+        write_stability(args.mission, args.output, mission, results, vehicle.name)
     certified = all(r.certified for r in results) and \
         not any(t.landed is False for t in transitions)
     if args.json:
@@ -697,7 +697,8 @@ def _number(v) -> str:
     return "null" if v is None else repr(float(v))
 
 
-def write_stability(source: str, target: str, mission, results) -> None:
+def write_stability(source: str, target: str, mission, results,
+                    vehicle: "str | None" = None) -> None:
     """Copy the mission file ``source`` to ``target`` with its ``stability:`` map updated.
 
     The rest of the file is kept as written, but for a relative ``bathymetry:`` path, which
@@ -705,7 +706,9 @@ def write_stability(source: str, target: str, mission, results) -> None:
     Entries of cycles not certified this time are kept: ``target``'s own, when it exists and
     holds the same cycle (same zones, same legs), else ``source``'s; a cycle that failed gets
     ``certified: false`` (its numbers, from discovery, are kept). A certified cycle's
-    ``lap_factor`` is the largest magnitude of its certified (signed) lap factor. The result is read back with
+    ``lap_factor`` is the largest magnitude of its certified (signed) lap factor; its entry
+    says what it was certified under, ``vehicle`` (the model's name) and ``errors: {heading,
+    depth}`` (degrees, metres, each constant per leg). The result is read back with
     the mission loader.
 
     Raises
@@ -728,15 +731,26 @@ def write_stability(source: str, target: str, mission, results) -> None:
         if cid not in asked:
             entries[cid] = entry
     for r in results:
-        if r.certified:
+        if r.certified:  # with what it was certified under: the vehicle, the errors
             entries[r.id] = CycleStability(float(r.to_dict()["lap_factor_magnitude"][1]),
-                                           float(r.to_dict()["capture_radius"]), True)
+                                           float(r.to_dict()["capture_radius"]), True,
+                                           vehicle, float(r.heading_error),
+                                           float(r.depth_error))
         else:
             old = entries.get(r.id, CycleStability())
             entries[r.id] = CycleStability(old.lap_factor, old.capture_radius, False)
+
+    def said(s) -> str:
+        more = f", vehicle: {s.vehicle}" if s.vehicle is not None else ""
+        if s.heading_error is not None or s.depth_error is not None:
+            more += (f", errors: {{heading: {_number(s.heading_error)}, depth: "
+                     f"{_number(s.depth_error)}}}")
+        return more
+
     block = ["stability:"] + [
         f"  {cid}: {{lap_factor: {_number(s.lap_factor)}, capture_radius: "
-        f"{_number(s.capture_radius)}, certified: {'true' if s.certified else 'false'}}}"
+        f"{_number(s.capture_radius)}, certified: {'true' if s.certified else 'false'}"
+        f"{said(s)}}}"
         for cid, s in entries.items()]
     # the old top-level stability: entry, its indented (or flow) continuation lines
     start = next((i for i, line in enumerate(lines) if _TOP_KEY.match(line)

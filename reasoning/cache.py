@@ -161,7 +161,8 @@ def _mission_rows(m: Mission) -> tuple:
              m.timeout_factor, m.bathymetry,
              (m.safety.sensor_timeout, m.safety.min_depth, m.safety.max_duration,
               tuple(m.safety.errors.to_dict().values())),
-             [(c, s.lap_factor, s.capture_radius, s.certified) for c, s in m.stability.items()],
+             [(c, s.lap_factor, s.capture_radius, s.certified, s.vehicle, s.heading_error,
+              s.depth_error) for c, s in m.stability.items()],
              list(m.warnings), m.control_period),
             tuple(m.zones), _pack((z.east, z.north, z.cycle, z.line) for z in m.zones.values()),
             tuple(m.cycles), _pack(cycles),
@@ -317,7 +318,7 @@ def _mission_from_rows(rows: tuple, path: str) -> Mission:
         origin=None if origin is None else tuple(origin), detection=Detection(*detection),
         timeout_factor=timeout_factor, bathymetry=bathymetry,
         safety=Safety(*safety[:3], Errors(*safety[3])),
-        stability={c: CycleStability(a, b, cert) for c, a, b, cert in stability},
+        stability={row[0]: CycleStability(*row[1:]) for row in stability},
         path=path, warnings=_bathymetry_warnings(tuple(warnings), bathymetry),
         control_period=control_period)
     object.__setattr__(mission, "_all_steps", all_steps)

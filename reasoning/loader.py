@@ -275,7 +275,8 @@ class _MissionReader:
             if cid not in cycles:
                 self.fail(key, f"stability: unknown cycle '{cid}'{did_you_mean(cid, cycles)}")
             fields = self.mapping(value, f"stability: {cid}",
-                                  ("lap_factor", "capture_radius", "certified"))
+                                  ("lap_factor", "capture_radius", "certified", "vehicle",
+                                   "errors"))
             lap = radius = None
             certified = False
             if "lap_factor" in fields and not fields["lap_factor"][1].is_null():
@@ -291,7 +292,20 @@ class _MissionReader:
                     self.fail(v, f"stability: {cid}: certified must be true or false, got "
                                  f"{v.describe()}")
                 certified = v.value == "true"
-            out[cid] = CycleStability(lap, radius, certified)
+            vehicle = heading = depth = None
+            if "vehicle" in fields and not fields["vehicle"][1].is_null():
+                vehicle = self.ident(fields["vehicle"][1], f"stability: {cid}: vehicle")
+            if "errors" in fields and not fields["errors"][1].is_null():
+                errs = self.mapping(fields["errors"][1], f"stability: {cid}: errors",
+                                    ("heading", "depth"))
+                if "heading" in errs and not errs["heading"][1].is_null():
+                    heading = self.number(errs["heading"][1],
+                                          f"stability: {cid}: errors: heading", at_least=0.0,
+                                          at_most=45.0)
+                if "depth" in errs and not errs["depth"][1].is_null():
+                    depth = self.number(errs["depth"][1], f"stability: {cid}: errors: depth",
+                                        at_least=0.0, at_most=L.MAX_COORDINATE)
+            out[cid] = CycleStability(lap, radius, certified, vehicle, heading, depth)
         return out
 
     def read_origin(self, node: Node) -> tuple[float, float]:

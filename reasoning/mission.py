@@ -221,10 +221,20 @@ class CycleStability:
     lap_factor: Optional[float] = None
     capture_radius: Optional[float] = None
     certified: bool = False
+    #: what ``gozone certify`` certified under (None: not said): the vehicle model's name and
+    #: the compass bias (degrees) and depth offset (metres), each constant per leg
+    vehicle: Optional[str] = None
+    heading_error: Optional[float] = None
+    depth_error: Optional[float] = None
 
     def to_dict(self) -> dict:
-        return {"lap_factor": self.lap_factor, "capture_radius": self.capture_radius,
-                "certified": self.certified}
+        out = {"lap_factor": self.lap_factor, "capture_radius": self.capture_radius,
+               "certified": self.certified}
+        if self.vehicle is not None:
+            out["vehicle"] = self.vehicle
+        if self.heading_error is not None or self.depth_error is not None:
+            out["errors"] = {"heading": self.heading_error, "depth": self.depth_error}
+        return out
 
 
 @dataclass(frozen=True)

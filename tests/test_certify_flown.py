@@ -273,6 +273,16 @@ def test_the_command_states_the_model_and_the_scope(tmp_path, parabola_bottom, c
     assert c["settle_radius"] > 0 and c["capture_radius"] > 0
     lo, hi = c["lap_factor"]
     assert lo <= hi
+    # -o: the certificate says what it was certified under
+    target = tmp_path / "tri_certified.yaml"
+    assert main(["certify", str(path), "--heading-error", "0.2", "--depth-error", "0.005",
+                 "-o", str(target)]) == 0
+    capsys.readouterr()
+    from reasoning import load_mission
+    entry = load_mission(target).stability["tri"]
+    assert entry.certified and entry.vehicle == "kinematic"
+    assert (entry.heading_error, entry.depth_error) == (0.2, 0.005)
+    assert "errors: {heading: 0.2, depth: 0.005}" in target.read_text()
     assert main(["certify", str(path), "--heading-error", "0.2"]) == 0
     out = capsys.readouterr().out
     assert "constant per leg" in out and "10 deg/s" in out and "past each crossing" in out
@@ -282,3 +292,20 @@ def test_the_command_states_the_model_and_the_scope(tmp_path, parabola_bottom, c
     assert "--vehicle" in help_text and "constant" in help_text and "turn" in help_text
     assert main(["certify", str(path), "--vehicle", "point", "--turn-rate", "5"]) == 2
     assert "gozone: error:" in capsys.readouterr().err
+
+
+def test_the_stability_map_says_what_a_cycle_was_certified_under():
+    from reasoning.errors import MissionError
+
+    text = TRIANGLE + ("stability:\n  tri: {lap_factor: 0.1, capture_radius: 3.0, certified: "
+                       "true, vehicle: kinematic, errors: {heading: 0.2, depth: 0.005}}\n")
+    entry = parse_mission(text, "tri.yaml").stability["tri"]
+    assert (entry.vehicle, entry.heading_error, entry.depth_error) == ("kinematic", 0.2, 0.005)
+    assert entry.to_dict()["errors"] == {"heading": 0.2, "depth": 0.005}
+    plain = parse_mission(TRIANGLE + "stability:\n  tri: {lap_factor: 0.1, certified: false}\n",
+                          "tri.yaml").stability["tri"]
+    assert plain.vehicle is None and "errors" not in plain.to_dict()
+    for bad in ("errors: {heading: -1}", "errors: {speed: 1}", "vehicle: [a]"):
+        with pytest.raises(MissionError):
+            parse_mission(TRIANGLE + f"stability:\n  tri: {{certified: true, {bad}}}\n",
+                          "tri.yaml")
