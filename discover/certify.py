@@ -396,21 +396,28 @@ def _search(iv: _Intervals, cert: Certificate, grid: BottomGrid, model: CycleMod
     cert.contraction = max(abs(dg_region.lb()), abs(dg_region.ub()))
     cert.section_radius = rho
     cert.capture_radius = _capture(iv, model, points, rho, a)
-    cert.settle_radius = _settle(iv, model, points, W, a)
+    cert.settle_radius = _settle(iv, model, points, W, a, rho)
     cert.proof = (iv, rho, a)
     return cert
 
 
-def _settle(iv: _Intervals, model: CycleModel, points, W, a: float):
+def _settle(iv: _Intervals, model: CycleModel, points, W, a: float, rho: float):
     """How far from the certified bounce each arrival of a lap from ``W`` can be (every
     error within the bounds): the largest over the zones, metres. ``W`` is the certified
     region shrunk by laps (``g(g(...))``): a flight's section crossings, once in the region,
     stay there and end in ``W``, so a settled flight's arrivals lie this close to the
     certified bounces."""
-    iv.arrivals = {}
-    ok, _ = _try(iv, W, a)
-    boxes, iv.arrivals = iv.arrivals, None
-    if not ok or len(boxes) < len(model.legs):  # pragma: no cover - the region was certified
+    boxes = None
+    for region in (W, iv.I(-rho, rho)):  # the shrunk region, else the certified one
+        iv.arrivals = {}
+        try:
+            iv.region(region, a)  # every piece flown: the hulls hold every arrival
+        except _Fail:
+            continue
+        boxes = iv.arrivals
+        break
+    iv.arrivals = None
+    if boxes is None or len(boxes) < len(model.legs):  # pragma: no cover - it was certified
         return None
     worst = 0.0
     for k, (bx, by) in boxes.items():
