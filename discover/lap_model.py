@@ -15,6 +15,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from vehicles.sim import FOLAGA as _SIMULATED
+
 from .intervals import BottomGrid
 
 __all__ = ["NotCertifiable", "VehicleModel", "KINEMATIC", "FOLAGA", "POINT", "VEHICLES",
@@ -95,12 +97,13 @@ class VehicleModel:
 #: The simulator's kinematic vehicle (``gozone simulate``, vehicles.sim.FOLAGA): 10 deg/s,
 #: 5 Hz pings; its turns, stepped every 0.1 s, end within a step's travel of the arc's end
 #: (measured: 0.1 m at 1 m/s over turns of 30 to 170 degrees either way).
-KINEMATIC = VehicleModel("kinematic", 10.0, 5.0, 0.1)
+KINEMATIC = VehicleModel("kinematic", _SIMULATED.max_turn_rate, _SIMULATED.echosounder_rate,
+                         0.1)
 #: The Folaga's dynamic model (``simulate --model folaga``, vehicles.folaga_model): the PD
 #: heading law on eq. 3.6 saturates at about 10 deg/s, but it eases into and out of each turn;
 #: its turns end up to 4.2 m from the 10 deg/s arc's end at 1 m/s (3.4 m at 0.8 m/s,
 #: measured over turns of 30 to 170 degrees either way, no noise), so 5 s of travel.
-FOLAGA = VehicleModel("folaga", 10.0, 5.0, 5.0)
+FOLAGA = VehicleModel("folaga", _SIMULATED.max_turn_rate, _SIMULATED.echosounder_rate, 5.0)
 #: The model of the first certificates: instant turns at an ideal crossing.
 POINT = VehicleModel("point", math.inf, math.inf, 0.0)
 #: The vehicle models by name (``gozone certify --vehicle``).
